@@ -1,0 +1,265 @@
+"""The simulated human of the paper (section IV): one hand that clears cans in random order.
+
+Pure Python (numpy), no rclpy: the human node and the headless experiment runner both step
+it. The hand moves in a straight line toward a randomly chosen remaining can at a set speed,
+perturbed by Gaussian noise, lingers to grasp once within the grasp distance, carries the can
+to its drop-off point, pauses, and picks the next can. It never looks at the robot. When its
+target disappears before it arrives (the robot took it) it picks another. An erratic mode
+switches goals mid-reach with a given probability per reach (robustness tests of issue 9).
+Several hands are several models with seeds derived from one episode seed.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+# Phases, numerically equal to hrc_msgs/HumanGoal's constants so nodes copy them straight.
+REACH = 0
+GRASP = 1
+CARRY = 2
+IDLE = 3
+PHASE_NAMES = {REACH: "reach", GRASP: "grasp", CARRY: "carry", IDLE: "idle"}
+
+
+@dataclass(frozen=True)
+class HumanParams:
+    """Behaviour options of one simulated hand (SI units).
+
+    noise is the standard deviation of a Wiener increment (m per sqrt(s)), so the hand's
+    wobble does not depend on the step size; pauses are in seconds.
+    """
+    speed: float = 0.5               # m/s along the straight line
+    noise: float = 0.01              # m/sqrt(s), isotropic Gaussian
+    linger: float = 0.4              # s held at the can to grasp it
+    drop_pause: float = 0.2          # s held at the drop-off before the next reach
+    start_delay: float = 0.0         # s idle before the first reach
+    erratic_switch_prob: float = 0.0  # probability that a reach switches goal half-way
+    grasp_distance: float = 0.05     # m: arrival at a can (use the scenario's D_g)
+    dropoff_tolerance: float = 0.02  # m: arrival at the drop-off
+
+    def validated(self) -> "HumanParams":
+        for name in ("speed", "noise", "linger", "drop_pause", "start_delay",
+                     "erratic_switch_prob", "grasp_distance", "dropoff_tolerance"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise ValueError(f"HumanParams.{name} must be finite and >= 0, got {v!r}")
+        if self.speed <= 0:
+            raise ValueError(f"HumanParams.speed must be > 0, got {self.speed!r}")
+        if self.erratic_switch_prob > 1:
+            raise ValueError(f"HumanParams.erratic_switch_prob must be <= 1, got "
+                             f"{self.erratic_switch_prob!r}")
+        if self.grasp_distance <= 0:
+            raise ValueError("HumanParams.grasp_distance must be > 0")
+        return self
+
+
+def derive_seed(seed: int, index: int) -> int:
+    """Independent, reproducible seed for hand `index` of an episode seeded with `seed`."""
+    return int(np.random.SeedSequence([int(seed), 0x48616E64, int(index)]).generate_state(1)[0])
+
+
+class HumanModel:
+    """One hand. Call `step(dt, remaining_ids)` at any fixed or varying dt.
+
+    goals maps every can id of the scenario to the point the hand reaches for (the can's
+    grasp point). `remaining_ids` passed to step is the truth of the world: cans not in it
+    are gone. A can that vanishes while the hand is within grasp_distance was taken by this
+    hand (the world credits the first agent within D_g), otherwise by someone else.
+    """
+
+    def __init__(self, human_id: str, start: Sequence[float], dropoff: Sequence[float],
+                 goals: Mapping[str, Sequence[float]], params: HumanParams | None = None,
+                 seed: int = 0):
+        self.human_id = str(human_id)
+        self.params = (params or HumanParams()).validated()
+        self.start = _point(start, "start")
+        self.dropoff = _point(dropoff, "dropoff")
+        self.goals = {str(k): _point(v, f"goal {k}") for k, v in goals.items()}
+        self.seed = int(seed)
+        self._rng = np.random.default_rng(self.seed)
+        self.position = self.start.copy()
+        self.phase = IDLE
+        self.goal_id = ""
+        self.carrying = ""            # can id held (GRASP/CARRY), "" otherwise
+        self.collected: list[str] = []  # cans this hand believes it took, in order
+        self.switches = 0             # erratic goal switches so far
+        self.retargets = 0            # targets lost to another agent
+        self._timer = self.params.start_delay  # remaining pause (IDLE/GRASP) in s
+        self._reach_origin = self.position.copy()
+        self._switch_at: float | None = None    # fraction of the reach at which to switch
+        self.time = 0.0
+
+    # -- public --------------------------------------------------------------------------
+    @property
+    def phase_name(self) -> str:
+        return PHASE_NAMES[self.phase]
+
+    def step(self, dt: float, remaining_ids: Iterable[str]) -> np.ndarray:
+        """Advance by dt seconds given the cans still on the table; returns the hand point."""
+        dt = float(dt)
+        if not np.isfinite(dt) or dt < 0:
+            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
+        remaining = [r for r in remaining_ids if r in self.goals]
+        self.time += dt
+        budget = dt
+        # A step may cross phase boundaries (long dt, short pauses): spend the whole budget.
+        for _ in range(8):
+            if budget <= 1e-12:
+                break
+            budget = self._advance(budget, remaining)
+        return self.position.copy()
+
+    def state(self) -> dict:
+        """A plain snapshot (for traces, tests and the true-goal topic)."""
+        return {"human_id": self.human_id, "position": self.position.tolist(),
+                "phase": self.phase_name, "goal_id": self.goal_id,
+                "carrying": self.carrying, "collected": list(self.collected),
+                "time": self.time}
+
+    # -- internals -----------------------------------------------------------------------
+    def _advance(self, budget: float, remaining: list[str]) -> float:
+        p = self.params
+        if self.phase == IDLE:
+            if self._timer > 0:
+                used = min(self._timer, budget)
+                self._timer -= used
+                return budget - used
+            if not remaining:
+                self.goal_id = ""
+                return 0.0
+            self._start_reach(remaining, exclude=None)
+            return budget
+        if self.phase == REACH:
+            if self.goal_id not in remaining:
+                if self._within_grasp():
+                    self._grasped()   # the world removed it because this hand got there
+                    return budget
+                self.retargets += 1
+                if not remaining:
+                    self._to_idle(0.0)
+                    return 0.0
+                self._start_reach(remaining, exclude=self.goal_id)
+                return budget
+            if self._switch_at is not None and self._progress() >= self._switch_at:
+                others = [r for r in remaining if r != self.goal_id]
+                self._switch_at = None
+                if others:
+                    self.switches += 1
+                    self._start_reach(others, exclude=None, allow_switch=True)
+                    return budget
+            target = self.goals[self.goal_id]
+            budget = self._move_toward(target, budget, p.grasp_distance)
+            if self._within_grasp():
+                self._grasped()
+            return budget
+        if self.phase == GRASP:
+            used = min(self._timer, budget)
+            self._timer -= used
+            if self._timer <= 0:
+                self.phase = CARRY
+            return budget - used
+        if self.phase == CARRY:
+            budget = self._move_toward(self.dropoff, budget, p.dropoff_tolerance)
+            if np.linalg.norm(self.dropoff - self.position) <= p.dropoff_tolerance:
+                self.collected.append(self.carrying)
+                self.carrying = ""
+                self._to_idle(p.drop_pause)
+            return budget
+        raise AssertionError(f"unknown phase {self.phase}")
+
+    def _start_reach(self, candidates: Sequence[str], exclude: str | None,
+                     allow_switch: bool = True) -> None:
+        pool = sorted(c for c in candidates if c != exclude) or sorted(candidates)
+        self.goal_id = pool[int(self._rng.integers(len(pool)))]
+        self.phase = REACH
+        self._reach_origin = self.position.copy()
+        self._switch_at = None
+        if allow_switch and self.params.erratic_switch_prob > 0:
+            if self._rng.random() < self.params.erratic_switch_prob:
+                self._switch_at = float(self._rng.uniform(0.3, 0.7))
+
+    def _grasped(self) -> None:
+        self.phase = GRASP
+        self.carrying = self.goal_id
+        self._timer = self.params.linger
+        self._switch_at = None
+
+    def _to_idle(self, pause: float) -> None:
+        self.phase = IDLE
+        self.goal_id = ""
+        self._timer = pause
+
+    def _within_grasp(self) -> bool:
+        g = self.goals.get(self.goal_id)
+        return g is not None and float(np.linalg.norm(g - self.position)) <= self.params.grasp_distance
+
+    def _progress(self) -> float:
+        total = np.linalg.norm(self.goals[self.goal_id] - self._reach_origin)
+        if total < 1e-9:
+            return 1.0
+        return 1.0 - float(np.linalg.norm(self.goals[self.goal_id] - self.position)) / total
+
+    def _move_toward(self, target: np.ndarray, budget: float, tolerance: float) -> float:
+        """Straight-line motion at `speed` plus a Wiener increment; returns the unused time."""
+        p = self.params
+        delta = target - self.position
+        dist = float(np.linalg.norm(delta))
+        # Aim for a point slightly inside the tolerance so noise cannot keep it hovering.
+        travel = max(dist - 0.5 * tolerance, 0.0)
+        t_needed = travel / p.speed
+        if t_needed <= 0.0:
+            return budget
+        used = min(budget, t_needed)
+        self.position = self.position + delta / dist * p.speed * used
+        if p.noise > 0:
+            self.position = self.position + self._rng.normal(0.0, p.noise * np.sqrt(used), 3)
+        return budget - used
+
+
+def _point(v, what: str) -> np.ndarray:
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be 3 finite numbers, got {v!r}")
+    return a
+
+
+@dataclass
+class HumanCrowd:
+    """Several hands of one episode, with seeds derived from the episode seed."""
+    models: list[HumanModel] = field(default_factory=list)
+
+    def step(self, dt: float, remaining_ids: Iterable[str]) -> dict[str, np.ndarray]:
+        remaining = list(remaining_ids)
+        return {m.human_id: m.step(dt, remaining) for m in self.models}
+
+    def __iter__(self):
+        return iter(self.models)
+
+    def __len__(self) -> int:
+        return len(self.models)
+
+
+def humans_for_scenario(scenario, params: HumanParams | None = None, seed: int = 0,
+                        human_ids: Sequence[str] | None = None) -> HumanCrowd:
+    """One HumanModel per scenario human (hrc_prm Scenario), goals = the cans' grasp points.
+
+    grasp_distance defaults to the scenario's D_g so the hand and the world agree on arrival.
+    """
+    from hrc_prm.scenario import can_grasp_point  # the one definition of a can's grasp point
+
+    base = params or HumanParams()
+    if params is None or params.grasp_distance == HumanParams.grasp_distance:
+        base = replace(base, grasp_distance=float(scenario.distances.d_g))
+    goals = {c.id: np.asarray(can_grasp_point(c), dtype=float) for c in scenario.cans}
+    wanted = list(human_ids) if human_ids else [h.id for h in scenario.humans]
+    known = {h.id: (i, h) for i, h in enumerate(scenario.humans)}
+    models = []
+    for hid in wanted:
+        if hid not in known:
+            raise ValueError(f"human id {hid!r} is not in scenario {scenario.name!r} "
+                             f"(has {sorted(known)})")
+        i, h = known[hid]
+        models.append(HumanModel(h.id, h.start, h.dropoff, goals, base, derive_seed(seed, i)))
+    return HumanCrowd(models)
