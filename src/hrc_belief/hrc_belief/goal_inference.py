@@ -1,0 +1,332 @@
+"""Which goal is a hand reaching for: MaxEnt inverse optimal control (paper, section III-E).
+
+For one hand with reach start p_0 and latest point p_t, and goal positions g in G,
+
+    P(g | xi_{p0->pt}) = prior(g) exp(-beta C(g)) / Z,
+    C(g) = sum_i |x_i - x_{i-1}| + |g - p_t| - |g - p_0|.
+
+The travelled length sum_i |x_i - x_{i-1}| is the same for every goal, so it cancels in Z:
+the posterior depends only on the goal-dependent part d_t(g) - d_0(g), which stays bounded by
+2 |p_t - p_0| however long the hand has moved. `cost()` still returns the paper's full C.
+Normalisation is a log-sum-exp, so far goals and large beta cannot underflow to 0/0.
+
+Pure Python + numpy (no rclpy): the node, the evaluation and the planner call the same code.
+Each update costs O(|G|): one distance per goal plus O(1) bookkeeping for the reset rules.
+
+Rules for what a real table brings (each documented in the README):
+  * goals removed: they leave G and the rest is renormalised; if the removed goal was within
+    `grasp_radius_m` of the hand (the hand took it) or was the most likely goal (the hand's
+    target vanished, it will retarget), the reach restarts at the current point;
+  * goals added / moved: their d_0 is computed from the current p_0 (they start from the prior);
+  * new reach: p_0 is reset (and the belief returns to the prior) after a grasp, when the hand
+    moves again after resting for `rest_time_s` (e.g. at a drop-off), when it turns around
+    (windowed velocity against the reach direction, cosine below `turn_cos`), and after a gap
+    in the data longer than `stale_timeout_s`;
+  * hand at rest (windowed speed below `rest_speed`): points are still used (they carry no
+    motion, so the belief barely moves); the rest only matters for the reset above;
+  * noise: the belief uses only p_0 and p_t, so position noise enters once (not accumulated
+    along the path), and the velocity tests use a `window_s` window, not one noisy step;
+  * prior: uniform unless weights are given per goal id (unknown ids weigh 1);
+  * stale hand: `decayed(age)` tempers the likelihood by w = exp(-(age - timeout)/tau), i.e.
+    P proportional to prior * exp(-w beta C), which slides to the prior as w -> 0.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, replace
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+# Fitted by maximum likelihood on simulated reaches (`calibrate_belief`, see the README); the
+# node's default in config/belief_tracker.yaml is the same number (a test checks it).
+DEFAULT_BETA = 8.0
+
+RESET_REASONS = ("start", "grasp", "target_removed", "rest", "turn", "gap", "manual")
+
+
+@dataclass(frozen=True)
+class InferenceParams:
+    """Tuning of the estimator and of its reset rules (SI units)."""
+
+    beta: float = DEFAULT_BETA          # rationality, 1/m: how sharp the belief is
+    window_s: float = 0.3               # velocity window for the rest / turn-around tests
+    rest_speed: float = 0.15            # m/s: windowed speed below this is rest
+    rest_time_s: float = 0.2            # rest at least this long => new reach (at the rest point)
+    turn_cos: float = 0.0               # cos(velocity, reach direction) below this => turned around
+    min_reach_m: float = 0.05           # the turn test needs a reach at least this long
+    grasp_radius_m: float = 0.08        # a removed goal this close to the hand was grasped by it
+    stale_timeout_s: float = 0.5        # silence longer than this: stale (decay) / new reach
+    decay_tau_s: float = 1.0            # time constant of the decay toward the prior
+
+    def __post_init__(self):
+        for name in ("beta", "window_s", "rest_speed", "rest_time_s", "min_reach_m",
+                     "grasp_radius_m", "stale_timeout_s", "decay_tau_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"InferenceParams.{name} must be finite and >= 0, got {value}")
+        if not (math.isfinite(self.turn_cos) and -1.0 <= self.turn_cos <= 1.0):
+            raise ValueError(f"InferenceParams.turn_cos must be in [-1, 1], got {self.turn_cos}")
+        if self.decay_tau_s <= 0.0:
+            raise ValueError("InferenceParams.decay_tau_s must be > 0")
+
+    def with_(self, **changes) -> "InferenceParams":
+        return replace(self, **changes)
+
+
+def _log_normalise(logits: np.ndarray) -> np.ndarray:
+    """Probabilities from unnormalised log-weights by log-sum-exp (no underflow, no 0/0)."""
+    if logits.size == 0:
+        return logits.copy()
+    e = np.exp(logits - logits.max())
+    return e / e.sum()
+
+
+class GoalInference:
+    """Goal belief of one hand; feed it hand points with `update` and the goal set with `set_goals`."""
+
+    def __init__(self, params: InferenceParams | None = None,
+                 goal_ids: Sequence[str] = (), goals: np.ndarray | Sequence = (),
+                 prior: Mapping[str, float] | None = None):
+        self.params = params or InferenceParams()
+        self._prior_weights: dict[str, float] = {}
+        self.goal_ids: list[str] = []
+        self._goals = np.zeros((0, 3))
+        self._log_prior = np.zeros(0)
+        self._d0 = np.zeros(0)
+        self._excess = np.zeros(0)        # d_t - d_0 per goal
+        self._probs = np.zeros(0)
+        self.p0: np.ndarray | None = None
+        self.p_last: np.ndarray | None = None
+        self.t_last: float | None = None
+        self.reach_start_t: float | None = None
+        self.points_in_reach = 0
+        self.path_length = 0.0            # travelled length of the current reach (the paper's sum)
+        self.last_reset_reason = ""
+        self.reset_counts = {r: 0 for r in RESET_REASONS}
+        self._window: deque = deque()     # (t, x, y, z) over the last window_s
+        self._rest_since: float | None = None
+        self._rest_restarted = False
+        if prior:
+            self.set_prior(prior)
+        self.set_goals(goal_ids, goals)
+
+    # -- configuration -----------------------------------------------------------------------
+    def set_prior(self, weights: Mapping[str, float] | None) -> None:
+        """Prior weight per goal id (need not sum to 1; ids not given weigh 1). None: uniform."""
+        clean: dict[str, float] = {}
+        for gid, w in (weights or {}).items():
+            w = float(w)
+            if not (math.isfinite(w) and w > 0.0):
+                raise ValueError(f"prior weight of {gid!r} must be finite and > 0, got {w}")
+            clean[str(gid)] = w
+        self._prior_weights = clean
+        self._rebuild_prior()
+        self._recompute()
+
+    def _rebuild_prior(self) -> None:
+        w = np.array([self._prior_weights.get(g, 1.0) for g in self.goal_ids], dtype=float)
+        self._log_prior = np.log(w / w.sum()) if w.size else w
+
+    def set_goals(self, goal_ids: Sequence[str], goals: np.ndarray | Sequence) -> list[str]:
+        """Replace the goal set (ids and positions). Returns the ids that were removed.
+
+        Removal renormalises over the rest; a removed goal near the hand or the current most
+        likely goal restarts the reach at the hand's last point (see the module docstring).
+        """
+        ids = [str(g) for g in goal_ids]
+        pos = np.asarray(goals, dtype=float).reshape(len(ids), 3) if ids else np.zeros((0, 3))
+        if len(set(ids)) != len(ids):
+            raise ValueError("goal ids must be unique")
+        if not np.all(np.isfinite(pos)):
+            raise ValueError("goal positions must be finite")
+        new = set(ids)
+        removed = [g for g in self.goal_ids if g not in new]
+        restart = None
+        if removed and self.p_last is not None:
+            best = self.goal_ids[int(np.argmax(self._probs))] if self._probs.size else None
+            for gid in removed:
+                i = self.goal_ids.index(gid)
+                if np.linalg.norm(self._goals[i] - self.p_last) <= self.params.grasp_radius_m:
+                    restart = "grasp"
+                    break
+                if gid == best and self._probs.size > 1:
+                    restart = "target_removed"
+        self.goal_ids = ids
+        self._goals = pos
+        self._rebuild_prior()
+        if restart is not None:
+            self._start_reach(self.t_last, self.p_last, restart)
+        else:
+            self._d0 = self._dist(self.p0) if self.p0 is not None else np.zeros(len(ids))
+            self._recompute()
+        return removed
+
+    # -- the estimator -----------------------------------------------------------------------
+    def _dist(self, p: np.ndarray) -> np.ndarray:
+        diff = self._goals - p
+        return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+    def _recompute(self) -> None:
+        if self.p_last is None or self._goals.shape[0] == 0:
+            self._excess = np.zeros(len(self.goal_ids))
+        else:
+            self._excess = self._dist(self.p_last) - self._d0
+        self._probs = _log_normalise(self._log_prior - self.params.beta * self._excess)
+
+    def _start_reach(self, t: float | None, p: np.ndarray | None, reason: str) -> None:
+        self.p0 = None if p is None else np.array(p, dtype=float)
+        self.reach_start_t = t
+        self.points_in_reach = 1 if p is not None else 0
+        self.path_length = 0.0
+        self.last_reset_reason = reason
+        self.reset_counts[reason] = self.reset_counts.get(reason, 0) + 1
+        self._d0 = self._dist(self.p0) if p is not None else np.zeros(len(self.goal_ids))
+        self._excess = np.zeros(len(self.goal_ids))
+        self._probs = _log_normalise(self._log_prior.copy())
+        if reason != "rest":          # a rest restart keeps the window and the rest state
+            self._window.clear()
+            if p is not None:
+                self._window.append((t, float(p[0]), float(p[1]), float(p[2])))
+            self._rest_since, self._rest_restarted = None, False
+
+    def reset(self, reason: str = "manual") -> None:
+        """Start a new reach at the last point (e.g. on an external event)."""
+        self._start_reach(self.t_last, self.p_last, reason)
+
+    def update(self, t: float, p: Sequence[float]) -> np.ndarray:
+        """Add hand point p (m, world) at time t (s, increasing); returns the probabilities.
+
+        Raises ValueError for non-finite input or a time not after the previous one: callers
+        (the node) filter those first and count them.
+        """
+        x, y, z = float(p[0]), float(p[1]), float(p[2])
+        t = float(t)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(t)):
+            raise ValueError("hand point and time must be finite")
+        prm = self.params
+        t_prev = self.t_last
+        if t_prev is not None and t <= t_prev:
+            raise ValueError(f"time {t} is not after the previous point's {t_prev}")
+        pt = np.array((x, y, z))
+        if t_prev is None:
+            self.t_last, self.p_last = t, pt
+            self._start_reach(t, pt, "start")
+            return self._probs
+        if t - t_prev > prm.stale_timeout_s:
+            self.t_last, self.p_last = t, pt
+            self._start_reach(t, pt, "gap")
+            return self._probs
+        lx, ly, lz = self.p_last
+        self.path_length += math.sqrt((x - lx) ** 2 + (y - ly) ** 2 + (z - lz) ** 2)
+        self.t_last, self.p_last = t, pt
+        self.points_in_reach += 1
+        win = self._window
+        win.append((t, x, y, z))
+        while len(win) > 2 and t - win[1][0] >= prm.window_s:
+            win.popleft()
+        reason = self._motion_reset(t, x, y, z)
+        if reason is not None:
+            return self._probs
+        self._excess = self._dist(pt) - self._d0
+        self._probs = _log_normalise(self._log_prior - prm.beta * self._excess)
+        return self._probs
+
+    def _motion_reset(self, t: float, x: float, y: float, z: float) -> str | None:
+        """Rest and turn-around rules on the velocity over the window; resets p_0 if one fires."""
+        prm = self.params
+        win = self._window
+        t_old, ox, oy, oz = win[0]
+        span = t - t_old
+        if span < 0.5 * prm.window_s:
+            return None
+        vx, vy, vz = x - ox, y - oy, z - oz
+        step = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if step < prm.rest_speed * span:
+            # At rest: once it has lasted rest_time_s the hand is going nowhere, so the next
+            # motion is a new reach; restart now (belief back to the prior) at the rest point.
+            if self._rest_since is None:
+                self._rest_since, self._rest_restarted = t_old, False
+            if not self._rest_restarted and t - self._rest_since >= prm.rest_time_s:
+                self._start_reach(t, np.array((x, y, z)), "rest")
+                self._rest_restarted = True
+                return "rest"
+            return None
+        self._rest_since, self._rest_restarted = None, False
+        px, py, pz = self.p0
+        dx, dy, dz = ox - px, oy - py, oz - pz
+        reach = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if reach >= prm.min_reach_m and (dx * vx + dy * vy + dz * vz) < prm.turn_cos * reach * step:
+            # The turning point: the window's point farthest from the old p_0.
+            far = max(range(len(win) - 1),
+                      key=lambda i: (win[i][1] - px) ** 2 + (win[i][2] - py) ** 2
+                      + (win[i][3] - pz) ** 2)
+            self._restart_from_window(far, "turn")
+            return "turn"
+        return None
+
+    def _restart_from_window(self, index: int, reason: str) -> None:
+        """New reach whose p_0 is the window's point `index`; later window points are replayed."""
+        win = list(self._window)
+        t0, x0, y0, z0 = win[index]
+        t_last, p_last = self.t_last, self.p_last
+        self._start_reach(t0, np.array((x0, y0, z0)), reason)
+        self.points_in_reach = len(win) - index
+        for (ta, xa, ya, za), (tb, xb, yb, zb) in zip(win[index:], win[index + 1:]):
+            self.path_length += math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2 + (zb - za) ** 2)
+            self._window.append((tb, xb, yb, zb))
+        self.t_last, self.p_last = t_last, p_last
+        self._recompute()
+
+    # -- reading the belief ------------------------------------------------------------------
+    @property
+    def probabilities(self) -> np.ndarray:
+        """Current probabilities, in the order of `goal_ids` (a copy)."""
+        return self._probs.copy()
+
+    @property
+    def goals(self) -> np.ndarray:
+        return self._goals.copy()
+
+    def belief(self) -> dict[str, float]:
+        return dict(zip(self.goal_ids, self._probs.tolist()))
+
+    def most_likely(self) -> str | None:
+        return self.goal_ids[int(np.argmax(self._probs))] if self.goal_ids else None
+
+    def cost(self) -> np.ndarray:
+        """The paper's C per goal: travelled length + |g - p_t| - |g - p_0| (metres)."""
+        return self.path_length + self._excess
+
+    def staleness_weight(self, age_s: float) -> float:
+        """Weight of the likelihood after `age_s` seconds without a point (1 = fresh)."""
+        over = age_s - self.params.stale_timeout_s
+        return 1.0 if over <= 0.0 else math.exp(-over / self.params.decay_tau_s)
+
+    def decayed(self, age_s: float) -> tuple[np.ndarray, bool]:
+        """(probabilities, stale) after `age_s` seconds of silence: tempered toward the prior."""
+        w = self.staleness_weight(age_s)
+        if w >= 1.0:
+            return self._probs.copy(), False
+        return _log_normalise(self._log_prior - w * self.params.beta * self._excess), True
+
+
+class HumanBeliefs:
+    """One `GoalInference` per human over a shared goal set (the scene's remaining cans)."""
+
+    def __init__(self, human_ids: Iterable[str], params: InferenceParams | None = None,
+                 prior: Mapping[str, float] | None = None):
+        self.params = params or InferenceParams()
+        self.humans: dict[str, GoalInference] = {
+            h: GoalInference(self.params, prior=prior) for h in human_ids}
+
+    def set_goals(self, goal_ids: Sequence[str], goals) -> None:
+        for est in self.humans.values():
+            est.set_goals(goal_ids, goals)
+
+    def update(self, human_id: str, t: float, p: Sequence[float]) -> np.ndarray:
+        return self.humans[human_id].update(t, p)
+
+    def __getitem__(self, human_id: str) -> GoalInference:
+        return self.humans[human_id]
