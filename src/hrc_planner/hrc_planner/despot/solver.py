@@ -1,0 +1,462 @@
+"""DESPOT: anytime online POMDP search over K sampled scenarios.
+
+The algorithm of Somani, Ye, Hsu and Lee (NIPS 2013) / Ye et al. (JAIR 2017):
+K scenarios (a start state sampled from the belief plus one uniform random
+number per depth) define a sparse belief tree; each belief node holds the
+scenarios consistent with its action-observation history.  Trials descend by
+the action with the highest (regularized) upper bound and the observation
+child with the largest weighted excess uncertainty, expand leaves, and back up
+lower, upper and regularized bounds.  The pruning constant lambda charges
+every policy node, which keeps the chosen policy small and stops search in
+branches that cannot pay for their size.
+
+Speed: the tree is kept in flat per-node Python lists indexed by node id (no
+node objects), and a node expansion is a few vectorized numpy calls: all
+actions' scenarios are stepped in one batch (when the model allows), children
+are found by sorting (action, observation) keys, and the default-policy
+rollouts of all new children run together, one numpy step per depth.
+
+All values in the tree are *absolute*: weighted by the node's share of the K
+scenarios and discounted by gamma^depth, so a parent's value is its step
+reward plus the sum of its children's values (as in the C++ original).
+"""
+
+from __future__ import annotations
+
+import gc
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .model import Model
+
+
+@dataclass
+class DespotConfig:
+    """Search parameters; defaults are those of the C++ DESPOT."""
+
+    num_scenarios: int = 500
+    search_depth: int = 90
+    xi: float = 0.95
+    #: pruning constant lambda (0 disables regularization)
+    pruning: float = 0.0
+    #: the search stops when the root gap (regularized) falls below this
+    gap_tolerance: float = 1e-6
+    #: suspend the cyclic garbage collector during a search: the tree makes
+    #: many small lists, and a full collection in mid-search costs milliseconds
+    disable_gc: bool = True
+
+
+@dataclass
+class SearchStats:
+    """What one search did (returned with the action)."""
+
+    trials: int = 0
+    belief_nodes: int = 0
+    action_nodes: int = 0
+    expanded: int = 0
+    max_depth: int = 0
+    root_lower: float = 0.0
+    root_upper: float = 0.0
+    #: regularized root bounds (equal to the plain ones when lambda == 0)
+    root_lower_reg: float = 0.0
+    root_upper_reg: float = 0.0
+    #: value of the default policy at the root
+    root_default_value: float = 0.0
+    #: why the search stopped: 'budget', 'trials', 'no_gap', 'single_action'
+    stop_reason: str = ''
+    #: the returned action is the default policy's (no gap, zero budget, or
+    #: the default beat every explored action under regularization)
+    used_default: bool = False
+    init_time_s: float = 0.0
+    elapsed_s: float = 0.0
+
+
+@dataclass
+class SearchResult:
+    action: int
+    stats: SearchStats = field(default_factory=SearchStats)
+
+
+class Despot:
+    """Anytime DESPOT solver for a :class:`~hrc_planner.despot.model.Model`.
+
+    ``search`` plans one step from a particle set and returns the root action
+    with the tree statistics; the tree of the last search stays available
+    (``self.v_*`` / ``self.q_*`` lists) for inspection and tests.
+    """
+
+    def __init__(self, model: Model, config: DespotConfig | None = None):
+        self.model = model
+        self.config = config or DespotConfig()
+        self.actions = np.asarray(list(model.legal_actions(None)), dtype=np.int64)
+        if self.actions.size == 0:
+            raise ValueError('model has no legal actions')
+        self.gamma = float(model.discount)
+        self._batched = bool(getattr(model, 'batched_actions', False))
+        self._lower_fn = getattr(model, 'lower_bound', None)
+        depth = self.config.search_depth
+        self._disc = self.gamma ** np.arange(depth + 2, dtype=np.float64)
+        self._disc_list = self._disc.tolist()
+
+    # ------------------------------------------------------------------ API
+    def search(self, particles, rng: np.random.Generator, *, weights=None,
+               time_budget: float | None = None, max_trials: int | None = None,
+               start_time: float | None = None) -> SearchResult:
+        """Plan from a belief given as particles (first axis) and optional weights.
+
+        Budget: ``time_budget`` seconds of wall time (time.perf_counter,
+        counted from ``start_time`` or from the call, and covering
+        everything: scenario sampling, root bounds and trials) and/or
+        ``max_trials`` trials; with neither the search runs until the root
+        gap closes.  A zero budget runs no trial and returns the default
+        policy's action.  Trials stop early when the next expansion is
+        predicted not to fit in the remaining time.
+        """
+        t0 = time.perf_counter() if start_time is None else start_time
+        gc_was_enabled = gc.isenabled()
+        if self.config.disable_gc:
+            gc.disable()
+        try:
+            return self._search(particles, rng, weights, time_budget, max_trials, t0)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
+
+    # ------------------------------------------------------------ internals
+    def _search(self, particles, rng, weights, time_budget, max_trials, t0):
+        cfg = self.config
+        K = cfg.num_scenarios
+        n = len(particles)
+        if weights is None:
+            idx = rng.integers(0, n, size=K)
+        else:
+            w = np.asarray(weights, dtype=np.float64)
+            cdf = np.cumsum(w)
+            idx = np.searchsorted(cdf, rng.random(K) * cdf[-1], side='right')
+            np.minimum(idx, n - 1, out=idx)
+        root_states = particles[idx]
+        # one random number per scenario per depth: scenario k at depth d
+        # always uses randoms[k, d], whatever path led there
+        self.randoms = rng.random((K, cfg.search_depth + 1))
+        self.scenario_states = root_states
+        self._reset_tree()
+        stats = SearchStats()
+        scen = np.arange(K, dtype=np.int64)
+        lower0, default_actions = self._initial_lower(root_states, scen, np.zeros(K, np.int64), 1, 0)
+        upper0 = float(np.sum(self.model.upper_bound(root_states))) / K
+        self._add_vnode(-1, 0, 1.0, scen, root_states, float(lower0[0]), max(upper0, float(lower0[0])))
+        if default_actions is None:
+            default_actions = self.model.default_action(root_states, 0, np.zeros(K, np.int64))
+        root_default = int(np.bincount(np.asarray(default_actions, dtype=np.int64)).argmax())
+        stats.root_default_value = float(lower0[0])
+        stats.init_time_s = time.perf_counter() - t0
+
+        action = None
+        if self.actions.size == 1:
+            stats.stop_reason = 'single_action'
+            action = int(self.actions[0])
+        else:
+            stats.stop_reason = self._run_trials(stats, time_budget, max_trials, t0)
+            action = self._best_root_action(root_default, stats)
+        stats.belief_nodes = len(self.v_depth)
+        stats.action_nodes = len(self.q_R)
+        stats.root_lower = self.v_L[0]
+        stats.root_upper = self.v_U[0]
+        stats.root_lower_reg = self.v_l[0]
+        stats.root_upper_reg = self.v_u[0]
+        stats.elapsed_s = time.perf_counter() - t0
+        return SearchResult(action, stats)
+
+    def _reset_tree(self):
+        # belief nodes
+        self.v_depth = []
+        self.v_weight = []
+        self.v_scen = []      # scenario ids (np array)
+        self.v_states = []    # their states at this node
+        self.v_parent = []    # parent action node id (-1 for the root)
+        self.v_L = []         # lower bound of the value
+        self.v_U = []         # upper bound of the value
+        self.v_l = []         # regularized lower bound (ell)
+        self.v_u = []         # regularized upper bound (mu)
+        self.v_l0 = []        # default policy value (ell_0)
+        self.v_q0 = []        # first child action node id, -1 while a leaf
+        # action nodes (a node's children are contiguous: q0 .. q0 + A - 1)
+        self.q_parent = []
+        self.q_action = []
+        self.q_R = []         # weighted, discounted immediate reward
+        self.q_L = []
+        self.q_U = []
+        self.q_l = []
+        self.q_u = []
+        self.q_children = []  # list of belief node ids
+
+    def _add_vnode(self, parent, depth, weight, scen, states, lower, upper):
+        vid = len(self.v_depth)
+        self.v_depth.append(depth)
+        self.v_weight.append(weight)
+        self.v_scen.append(scen)
+        self.v_states.append(states)
+        self.v_parent.append(parent)
+        self.v_L.append(lower)
+        self.v_U.append(upper)
+        self.v_l.append(lower)
+        self.v_u.append(upper)
+        self.v_l0.append(lower)
+        self.v_q0.append(-1)
+        return vid
+
+    def _initial_lower(self, states, scen, groups, n_groups, depth):
+        """Absolute default-policy values per group, and the first rollout
+        actions (None when the model gives an analytic lower bound)."""
+        K = self.config.num_scenarios
+        if self._lower_fn is not None:
+            vals = np.asarray(self._lower_fn(states), dtype=np.float64) * (self._disc_list[depth] / K)
+            return np.bincount(groups, weights=vals, minlength=n_groups), None
+        vals, first = self._rollout(states, scen, groups, depth)
+        return np.bincount(groups, weights=vals, minlength=n_groups) / K, first
+
+    def _rollout(self, states, scen, groups, depth):
+        """Discounted default-policy return of each scenario from ``depth`` to
+        the search depth, all groups stepped together."""
+        model = self.model
+        D = self.config.search_depth
+        n = len(scen)
+        values = np.zeros(n, dtype=np.float64)
+        alive = np.arange(n)
+        first = None
+        d = depth
+        while d < D and alive.size:
+            acts = np.asarray(model.default_action(states, d, groups), dtype=np.int64)
+            if first is None:
+                first = acts
+            rnd = self.randoms[scen, d]
+            nxt, rew, _, term = self._step_mixed(states, acts, rnd)
+            values[alive] += self._disc_list[d] * rew
+            if term.any():
+                keep = ~term
+                alive = alive[keep]
+                nxt = nxt[keep]
+                scen = scen[keep]
+                groups = groups[keep]
+            states = nxt
+            d += 1
+        return values, first
+
+    def _step_mixed(self, states, acts, rnd):
+        """Step with one action per scenario, batching by action if needed."""
+        if self._batched:
+            return self.model.step(states, acts, rnd)
+        a0 = int(acts[0])
+        if (acts == a0).all():
+            return self.model.step(states, a0, rnd)
+        nxt = rew = obs = term = None
+        for a in np.unique(acts):
+            m = acts == a
+            ns, r, o, t = self.model.step(states[m], int(a), rnd[m])
+            if nxt is None:
+                nxt = np.empty((len(acts),) + ns.shape[1:], dtype=ns.dtype)
+                rew = np.empty(len(acts))
+                obs = np.empty(len(acts), dtype=np.int64)
+                term = np.empty(len(acts), dtype=bool)
+            nxt[m] = ns
+            rew[m] = r
+            obs[m] = o
+            term[m] = t
+        return nxt, rew, obs, term
+
+    def _expand(self, v):
+        """Create the action nodes of leaf v and their observation children."""
+        model = self.model
+        K = self.config.num_scenarios
+        lam = self.config.pruning
+        d = self.v_depth[v]
+        scen = self.v_scen[v]
+        states = self.v_states[v]
+        n = len(scen)
+        A = self.actions.size
+        rnd = self.randoms[scen, d]
+        if self._batched:
+            tile = np.tile(np.arange(n), A)
+            acts = np.repeat(self.actions, n)
+            nxt, rew, obs, term = model.step(states[tile], acts, rnd[tile])
+        else:
+            parts = [model.step(states, int(a), rnd) for a in self.actions]
+            nxt = np.concatenate([p[0] for p in parts])
+            rew = np.concatenate([np.asarray(p[1], dtype=np.float64) for p in parts])
+            obs = np.concatenate([np.asarray(p[2], dtype=np.int64) for p in parts])
+            term = np.concatenate([np.asarray(p[3], dtype=bool) for p in parts])
+        a_idx = np.repeat(np.arange(A), n)
+        q_reward = (np.bincount(a_idx, weights=rew, minlength=A) * (self._disc_list[d] / K)).tolist()
+
+        keep = ~np.asarray(term, dtype=bool)
+        child_q = []            # action index of each child
+        child_lo = child_up = None
+        if keep.any():
+            nk = nxt[keep]
+            ok = np.asarray(obs, dtype=np.int64)[keep]
+            ak = a_idx[keep]
+            sk = np.tile(scen, A)[keep]
+            uo, inv = np.unique(ok, return_inverse=True)
+            key = ak * len(uo) + inv.reshape(-1)
+            order = np.argsort(key, kind='stable')
+            ks = key[order]
+            brk = np.flatnonzero(ks[1:] != ks[:-1]) + 1
+            starts = np.concatenate(([0], brk))
+            ends = np.concatenate((brk, [len(ks)]))
+            G = len(starts)
+            labels = np.zeros(len(ks), dtype=np.int64)
+            labels[brk] = 1
+            np.cumsum(labels, out=labels)
+            nk = nk[order]
+            sk = sk[order]
+            child_q = ak[order][starts].tolist()
+            up = np.asarray(model.upper_bound(nk), dtype=np.float64)
+            child_up = (np.bincount(labels, weights=up, minlength=G) * (self._disc_list[d + 1] / K))
+            child_lo, _ = self._initial_lower(nk, sk, labels, G, d + 1)
+            child_up = np.maximum(child_up, child_lo)
+            counts = (ends - starts) / K
+            child_lo_l = child_lo.tolist()
+            child_up_l = child_up.tolist()
+            counts_l = counts.tolist()
+            starts_l = starts.tolist()
+            ends_l = ends.tolist()
+
+        q0 = len(self.q_R)
+        self.v_q0[v] = q0
+        q_children = [[] for _ in range(A)]
+        sumL = [0.0] * A
+        sumU = [0.0] * A
+        for g, ai in enumerate(child_q):
+            lo = child_lo_l[g]
+            upv = child_up_l[g]
+            s, e = starts_l[g], ends_l[g]
+            c = self._add_vnode(q0 + ai, d + 1, counts_l[g], sk[s:e], nk[s:e], lo, upv)
+            q_children[ai].append(c)
+            sumL[ai] += lo
+            sumU[ai] += upv
+        for ai in range(A):
+            r = q_reward[ai]
+            self.q_parent.append(v)
+            self.q_action.append(int(self.actions[ai]))
+            self.q_R.append(r)
+            self.q_L.append(r + sumL[ai])
+            self.q_U.append(r + sumU[ai])
+            self.q_l.append(r - lam + sumL[ai])
+            self.q_u.append(r - lam + sumU[ai])
+            self.q_children.append(q_children[ai])
+        self._update_vnode(v)
+
+    def _update_vnode(self, v):
+        q0 = self.v_q0[v]
+        q1 = q0 + self.actions.size
+        lo = max(self.q_L[q0:q1])
+        if lo > self.v_L[v]:
+            self.v_L[v] = lo
+        up = max(self.q_U[q0:q1])
+        if up < self.v_U[v]:
+            self.v_U[v] = up
+        l0 = self.v_l0[v]
+        lr = max(l0, max(self.q_l[q0:q1]))
+        if lr > self.v_l[v]:
+            self.v_l[v] = lr
+        ur = max(l0, max(self.q_u[q0:q1]))
+        if ur < self.v_u[v]:
+            self.v_u[v] = ur
+
+    def _update_qnode(self, q):
+        r = self.q_R[q]
+        ch = self.q_children[q]
+        vL, vU, vl, vu = self.v_L, self.v_U, self.v_l, self.v_u
+        lo = r + sum([vL[c] for c in ch])
+        up = r + sum([vU[c] for c in ch])
+        rr = r - self.config.pruning
+        lr = rr + sum([vl[c] for c in ch])
+        ur = rr + sum([vu[c] for c in ch])
+        if lo > self.q_L[q]:
+            self.q_L[q] = lo
+        if up < self.q_U[q]:
+            self.q_U[q] = up
+        if lr > self.q_l[q]:
+            self.q_l[q] = lr
+        if ur < self.q_u[q]:
+            self.q_u[q] = ur
+
+    def _run_trials(self, stats, time_budget, max_trials, t0):
+        cfg = self.config
+        D = cfg.search_depth
+        xi = cfg.xi
+        tol = cfg.gap_tolerance
+        v_u, v_l, v_w, v_q0, v_depth = self.v_u, self.v_l, self.v_weight, self.v_q0, self.v_depth
+        q_u, q_children, q_parent = self.q_u, self.q_children, self.q_parent
+        A = self.actions.size
+        perf = time.perf_counter
+        deadline = None if time_budget is None else t0 + time_budget
+        expand_cost = 0.0     # running mean duration of one expansion
+        n_exp = 0
+        trials = 0
+        while True:
+            if v_u[0] - v_l[0] <= tol:
+                return 'no_gap'
+            if max_trials is not None and trials >= max_trials:
+                return 'trials'
+            if deadline is not None and perf() + expand_cost > deadline:
+                return 'budget'
+            # one trial
+            v = 0
+            path = []
+            root_gap = v_u[0] - v_l[0]
+            while True:
+                if v_q0[v] < 0:
+                    if deadline is not None and n_exp and perf() + expand_cost > deadline:
+                        break
+                    te = perf()
+                    self._expand(v)
+                    n_exp += 1
+                    expand_cost += (perf() - te - expand_cost) / n_exp
+                q0 = v_q0[v]
+                best_q = q0
+                best_u = q_u[q0]
+                for q in range(q0 + 1, q0 + A):
+                    if q_u[q] > best_u:
+                        best_u = q_u[q]
+                        best_q = q
+                ch = q_children[best_q]
+                if not ch:
+                    path.append(best_q)
+                    break
+                best_c = -1
+                best_e = -np.inf
+                for c in ch:
+                    e = v_u[c] - v_l[c] - xi * v_w[c] * root_gap
+                    if e > best_e:
+                        best_e = e
+                        best_c = c
+                path.append(best_q)
+                v = best_c
+                if v_depth[v] >= D or best_e <= 0 or v_u[v] - v_l[v] <= 0:
+                    break
+            if v_depth[v] > stats.max_depth:
+                stats.max_depth = v_depth[v]
+            for q in reversed(path):
+                self._update_qnode(q)
+                self._update_vnode(q_parent[q])
+            trials += 1
+            stats.trials = trials
+            stats.expanded = n_exp
+
+    def _best_root_action(self, root_default, stats):
+        """Best regularized lower bound at the root; the default policy's
+        action when no trial ran or when the default policy is better."""
+        q0 = self.v_q0[0]
+        if q0 < 0:
+            stats.used_default = True
+            return root_default
+        A = self.actions.size
+        vals = self.q_l[q0:q0 + A]
+        best = int(np.argmax(vals))
+        if vals[best] < self.v_l0[0]:
+            stats.used_default = True
+            return root_default
+        return int(self.actions[best])

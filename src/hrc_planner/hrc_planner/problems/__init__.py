@@ -1,0 +1,1 @@
+"""Benchmark and test POMDPs on the DESPOT model interface."""
