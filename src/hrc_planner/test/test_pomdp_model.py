@@ -1,0 +1,154 @@
+"""The HRC POMDP on a small hand-made roadmap: motion limits, grasps, rewards and bounds."""
+import numpy as np
+import pytest
+
+from hrc_planner.pomdp.hrc_model import (CARRY, GRASP, REACH, HrcModel, HumanMotion,
+                                         ModelParams, RoadmapArrays, Rewards)
+from hrc_planner.pomdp import rng as prng
+
+
+def line_roadmap(n=11, spacing=0.2, goals=(4, 10), vmax=np.pi):
+    """Nodes on a line along joint 0 (and the end effector along x, 1 m per rad)."""
+    q = np.zeros((n, 6))
+    q[:, 0] = np.arange(n) * spacing
+    ee = np.stack([q[:, 0], np.zeros(n), np.full(n, 0.9)], axis=1)
+    goals = np.array(goals)
+    dist = np.abs(q[None, :, 0] - q[goals][:, None, 0])
+    idx = np.arange(n)
+    next_hop = np.where(idx[None, :] < goals[:, None], idx + 1, idx - 1)
+    next_hop[np.arange(len(goals)), goals] = -1
+    cap_a = np.stack([ee, ee], axis=1)
+    cap_b = cap_a + np.array([0.0, 0.0, 0.1])
+    return RoadmapArrays(q, ee, dist, next_hop, goals, ee[goals] + [0, 0, -0.0],
+                         np.full(6, vmax), cap_a, cap_b, np.array([0.05, 0.05]),
+                         np.full(n, 0.5))
+
+
+def model(humans=((5.0, 5.0, 0.9),), dropoffs=((5.0, 6.0, 0.9),), **kw):
+    return HrcModel(line_roadmap(), humans, dropoffs, ModelParams(**kw))
+
+
+def particles(m, n=8, node=0, hand=(5.0, 5.0, 0.9), goal=0):
+    probs = np.zeros(m.n_cans); probs[goal] = 1.0
+    return m.make_particles(np.random.default_rng(0), n, (node, node, 0.0), [np.array(hand)],
+                            np.ones(m.n_cans, bool), [probs])
+
+
+def test_a_step_moves_the_arm_at_most_speed_limit_times_dt():
+    m = model()
+    x = particles(m)
+    q0 = m.arm_config(x)
+    x1, r, obs, term = m.step(x, 1, np.linspace(0, 0.9, len(x)))
+    dq = np.abs(m.arm_config(x1) - q0)
+    assert np.all(dq <= m.rm.vmax * m.p.dt + 1e-9)
+    assert np.allclose(dq[:, 0], np.pi * 0.1)   # moves at the limit, crossing a node mid-step
+    assert np.all(x1[:, m.layout.U] == 1) and np.all(x1[:, m.layout.V] == 2)
+
+
+def test_reaching_a_goal_node_takes_the_can_and_pays_r_goal():
+    m = model()
+    x = particles(m, node=3)
+    x1, r, _, term = m.step(x, 0, np.full(len(x), 0.5))
+    assert np.all(m.remaining(x1)[:, 0] == False)  # noqa: E712
+    assert np.allclose(r, m.p.rewards.goal + m.p.rewards.time)
+    assert not term.any()
+
+
+def test_brake_keeps_the_arm_still_and_pays_r_sb():
+    m = model()
+    x = particles(m, node=3)
+    x1, r, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+    assert np.array_equal(m.arm_config(x1), m.arm_config(x))
+    assert np.allclose(r, m.p.rewards.brake + m.p.rewards.time)
+
+
+def test_moving_toward_a_can_that_is_gone_brakes():
+    m = model()
+    x = particles(m, node=3)
+    x[:, m.layout.cans0] = 0
+    x1, r, _, _ = m.step(x, 0, np.full(len(x), 0.5))
+    assert np.array_equal(m.arm_config(x1), m.arm_config(x))
+    assert np.allclose(r, m.p.rewards.brake + m.p.rewards.time)
+
+
+def test_r_hum_fires_only_for_a_moving_arm_within_d_hum():
+    m = model()
+    hand_near = (0.3, 0.0, 0.95)   # next to the arm's capsule at x ~ 0.2-0.3
+    x = particles(m, node=0, hand=hand_near)
+    _, r_move, _, _ = m.step(x, 1, np.full(len(x), 0.5))
+    _, r_stop, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+    assert np.all(r_move <= m.p.rewards.human)
+    assert np.allclose(r_stop, m.p.rewards.brake + m.p.rewards.time)
+    x_far = particles(m, node=0)
+    _, r_far, _, _ = m.step(x_far, 1, np.full(len(x), 0.5))
+    assert np.allclose(r_far, m.p.rewards.time)
+
+
+def test_a_hand_reaching_its_goal_removes_the_can_in_the_next_state():
+    m = model(human=HumanMotion(noise=0.0))
+    goal_point = m.rm.goal_points[1]
+    x = particles(m, node=0, hand=goal_point + [0.04, 0, 0], goal=1)
+    x1, _, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+    assert np.all(~m.remaining(x1)[:, 1])
+    assert np.all(x1[:, m.layout.phase(0)] == GRASP)
+
+
+def test_all_cans_gone_is_terminal():
+    m = model()
+    x = particles(m, node=3)
+    x[:, m.layout.cans0 + 1] = 0
+    _, _, _, term = m.step(x, 0, np.full(len(x), 0.5))
+    assert term.all()
+
+
+def test_steps_are_deterministic_given_the_random_numbers():
+    m = model()
+    x = particles(m)
+    r = np.random.default_rng(3).random(len(x))
+    a = m.step(x, 1, r)
+    b = m.step(x, 1, r)
+    assert all(np.array_equal(p, q) for p, q in zip(a, b))
+    c = m.step(x, 1, np.roll(r, 1))
+    assert not np.array_equal(a[0], c[0])   # hand noise depends on the numbers
+
+
+def test_observation_changes_when_the_hand_changes_cell():
+    m = model()
+    x = particles(m, n=2)
+    x[1, m.layout.hand(0)] += 0.2
+    obs = m.observe(x)
+    assert obs[0] != obs[1]
+
+
+def test_upper_bound_is_above_the_rollout_value():
+    """On this roadmap the rollout's discounted return never exceeds the upper bound."""
+    m = model()
+    x = particles(m, n=16)
+    ub = m.upper_bound(x)
+    value = np.zeros(len(x)); disc = np.ones(len(x)); alive = np.ones(len(x), bool)
+    rand = np.random.default_rng(0)
+    for depth in range(200):
+        a = m.default_action(x, depth)
+        x, r, _, term = m.step(x, a, rand.random(len(x)))
+        value += np.where(alive, disc * r, 0.0)
+        disc *= m.discount
+        alive &= ~term
+        if not alive.any():
+            break
+    assert not alive.any()
+    assert np.all(value <= ub + 1e-9)
+    assert np.all(value > 0)   # the rollout does take cans
+
+
+def test_default_policy_brakes_when_a_hand_is_within_d_far():
+    m = model()
+    x = particles(m, node=0, hand=(0.1, 0.2, 0.9))
+    assert np.all(m.default_action(x) == m.brake_action)
+
+
+def test_uniform_stream_is_in_range_and_spread():
+    u = prng.uniforms(np.random.default_rng(1).random(1000), 8)
+    assert u.min() >= 0 and u.max() < 1
+    assert abs(u.mean() - 0.5) < 0.02
+    z = prng.normals(u)
+    assert abs(z.std() - 1) < 0.1
