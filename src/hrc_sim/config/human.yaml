@@ -1,0 +1,15 @@
+# Defaults of the hrc_sim human node (ros2 run hrc_sim human --help describes each).
+/**:
+  ros__parameters:
+    scenario: "default"          # hrc_prm scenario name or path (start, drop-off, cans)
+    human_ids: []                # hands to simulate; empty = every human of the scenario
+    seed: 0                      # episode seed; hand i uses a seed derived from it
+    speed: 0.5                   # m/s along the straight reach
+    noise: 0.01                  # m/sqrt(s), Gaussian (Wiener) noise on the hand
+    linger: 0.4                  # s held at a can to grasp it
+    drop_pause: 0.2              # s held at the drop-off
+    start_delay: 0.5             # s after the first /scene before the first reach
+    erratic_switch_prob: 0.0     # probability that a reach switches goal half-way
+    rate_hz: 50.0                # hand points per second (fixed step 1/rate_hz)
+    max_catchup_steps: 5         # steps run in one tick when the timer lags wall time
+    log_throttle_s: 2.0          # s between repeated log lines of one kind

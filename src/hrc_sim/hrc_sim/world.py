@@ -1,0 +1,471 @@
+"""The simulated world: table, cans, UR5e and one sphere per human hand, in pybullet DIRECT.
+
+Pure Python, no rclpy: the world node calls it on a timer and the headless experiment
+runner (issue 7) steps it in a loop with the human, belief and planner cores, with no DDS
+and no real-time waits. The robot and the scene come from hrc_prm (one source of truth):
+the URDF, joint limits, forward kinematics and the batched arm-to-sphere distance.
+
+The world is kinematic: the arm follows commanded joint trajectories within its velocity
+and acceleration limits (hrc_sim.trajectory), hands are placed where the human says. Each
+`step()` advances a fixed dt, credits grasps (robot TCP or a hand within D_g of a can's
+grasp point) and reports safety events: arm-hand contact, a moving arm within D_hum of a
+hand, and arm contact with the table or a can other than the one it is grasping.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from hrc_sim.trajectory import Tracker, Trajectory, TrajectoryError, validate
+
+# Event kinds, numerically equal to hrc_msgs/SafetyEvent's constants.
+CONTACT = 0
+SEPARATION_VIOLATION = 1
+PROTECTIVE_STOP = 2
+SPEED_REDUCTION = 3
+WATCHDOG = 4
+REJECTED_INPUT = 5
+RESUME = 6
+KIND_NAMES = {CONTACT: "contact", SEPARATION_VIOLATION: "separation_violation",
+              PROTECTIVE_STOP: "protective_stop", SPEED_REDUCTION: "speed_reduction",
+              WATCHDOG: "watchdog", REJECTED_INPUT: "rejected_input", RESUME: "resume"}
+
+ROBOT = "robot"
+
+
+@dataclass(frozen=True)
+class SafetyEvent:
+    """One safety-relevant event at sim time `time` (s); distance NaN when not applicable."""
+    time: float
+    kind: int
+    agent_a: str
+    agent_b: str = ""
+    distance: float = float("nan")
+    detail: str = ""
+
+    def as_dict(self) -> dict:
+        return {"time": self.time, "kind": KIND_NAMES.get(self.kind, str(self.kind)),
+                "agent_a": self.agent_a, "agent_b": self.agent_b,
+                "distance": None if math.isnan(self.distance) else self.distance,
+                "detail": self.detail}
+
+
+@dataclass
+class StepResult:
+    """What happened during one step: cans taken (id, agent) and new safety events."""
+    taken: list[tuple[str, str]] = field(default_factory=list)
+    events: list[SafetyEvent] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    """Options of the world (SI units)."""
+    dt: float = 0.01                 # s per step
+    moving_speed: float = 1e-3       # rad/s: above this on any joint the arm "moves"
+    contact_margin: float = 0.0      # m: pybullet contact distance counted as contact
+    grasp_approach_radius: float = 0.10  # m: a can this close to the TCP is being grasped
+    stop_on_reject: bool = True      # a rejected trajectory brings the arm to a stop
+
+
+class World:
+    """One episode's world. Deterministic: the same commands and hands give the same run."""
+
+    def __init__(self, scenario, robot=None, params: WorldParams | None = None):
+        from hrc_prm.robot import JOINT_NAMES, RobotModel
+        from hrc_prm.scenario import can_grasp_point
+
+        self.scenario = scenario
+        self.params = params or WorldParams()
+        if not (self.params.dt > 0 and math.isfinite(self.params.dt)):
+            raise ValueError(f"dt must be > 0, got {self.params.dt!r}")
+        self.robot = robot if robot is not None else RobotModel.for_scenario(scenario)
+        self.joint_names = list(JOINT_NAMES)
+        self.dt = float(self.params.dt)
+        self.d_g = float(scenario.distances.d_g)
+        self.d_hum = float(scenario.distances.d_hum)
+        self.hand_radius = float(scenario.hand_radius)
+        self.lower = np.asarray(self.robot.joint_lower, dtype=float)
+        self.upper = np.asarray(self.robot.joint_upper, dtype=float)
+        self.velocity_limits = np.asarray(self.robot.velocity_limits, dtype=float)
+        self.acceleration_limits = np.asarray(self.robot.acceleration_limits, dtype=float)
+        self.home = np.asarray(self.robot.home, dtype=float)
+        self._tracker = Tracker(self.home, self.velocity_limits, self.acceleration_limits, self.dt)
+        self.grasp_points = {c.id: np.asarray(can_grasp_point(c), dtype=float)
+                             for c in scenario.cans}
+        self.human_ids = [h.id for h in scenario.humans]
+        self.hands = {h.id: np.asarray(h.start, dtype=float).copy() for h in scenario.humans}
+        self._remaining = [c.id for c in sorted(scenario.cans, key=lambda c: _id_key(c.id))]
+        self.total = len(self._remaining)
+        self.taken: list[tuple[str, str]] = []
+        self.events: list[SafetyEvent] = []
+        self.elapsed = 0.0
+        self.steps = 0
+        self.completion_time: float | None = None
+        self.min_separation = float("inf")
+        self.separation = float("inf")  # current minimum over hands
+        self.counts = {k: 0 for k in KIND_NAMES.values()}
+        self.rejected: dict[str, int] = {}
+        self._active_contacts: set[tuple[str, str]] = set()
+        self._active_violations: set[str] = set()
+        with _quiet_stdout():  # pybullet prints its build time and URDF warnings on stdout
+            self._build_bullet()
+
+    # -- pybullet scene --------------------------------------------------------------------
+    def _build_bullet(self) -> None:
+        import pybullet as pb
+        self._pb = pb
+        self._cid = pb.connect(pb.DIRECT)
+        cid, s = self._cid, self.scenario
+        table_size = np.asarray(s.table.size, dtype=float)
+        self._table = pb.createMultiBody(
+            baseMass=0,
+            baseCollisionShapeIndex=pb.createCollisionShape(
+                pb.GEOM_BOX, halfExtents=(table_size / 2).tolist(), physicsClientId=cid),
+            baseVisualShapeIndex=pb.createVisualShape(
+                pb.GEOM_BOX, halfExtents=(table_size / 2).tolist(),
+                rgbaColor=[0.62, 0.47, 0.33, 1], physicsClientId=cid),
+            basePosition=np.asarray(s.table.center, dtype=float).tolist(), physicsClientId=cid)
+        self._can_bodies: dict[str, int] = {}
+        for c in s.cans:
+            col = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=float(c.radius),
+                                          height=float(c.height), physicsClientId=cid)
+            vis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=float(c.radius),
+                                       length=float(c.height), rgbaColor=[0.85, 0.1, 0.1, 1],
+                                       physicsClientId=cid)
+            centre = np.asarray(c.position, dtype=float) + [0.0, 0.0, float(c.height) / 2]
+            self._can_bodies[c.id] = pb.createMultiBody(
+                baseMass=0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
+                basePosition=centre.tolist(), physicsClientId=cid)
+        base_p, base_q = self.robot.base_pose()
+        self._robot = pb.loadURDF(
+            str(self.robot.urdf_path()), basePosition=[float(x) for x in base_p],
+            baseOrientation=[float(x) for x in base_q], useFixedBase=True, physicsClientId=cid)
+        name_to_index = {}
+        movable_ancestor = {-1: False}
+        self._link_names = {-1: "base"}
+        for j in range(pb.getNumJoints(self._robot, physicsClientId=cid)):
+            info = pb.getJointInfo(self._robot, j, physicsClientId=cid)
+            name_to_index[info[1].decode()] = j
+            self._link_names[j] = info[12].decode()
+            parent = info[16]
+            movable_ancestor[j] = movable_ancestor.get(parent, False) or info[2] != pb.JOINT_FIXED
+        missing = [n for n in self.joint_names if n not in name_to_index]
+        if missing:
+            raise RuntimeError(f"URDF {self.robot.urdf_path()} lacks joints {missing}")
+        self._joint_index = [name_to_index[n] for n in self.joint_names]
+        # Links rigidly fixed to the base (the mount) may rest on the table: not events.
+        self._static_links = {j for j, m in movable_ancestor.items() if not m}
+        self._hand_bodies: dict[str, int] = {}
+        colours = [[0.95, 0.75, 0.2, 0.9], [0.2, 0.6, 0.95, 0.9], [0.3, 0.8, 0.3, 0.9]]
+        for i, hid in enumerate(self.human_ids):
+            vis = pb.createVisualShape(pb.GEOM_SPHERE, radius=self.hand_radius,
+                                       rgbaColor=colours[i % len(colours)], physicsClientId=cid)
+            self._hand_bodies[hid] = pb.createMultiBody(
+                baseMass=0, baseVisualShapeIndex=vis, basePosition=self.hands[hid].tolist(),
+                physicsClientId=cid)
+        self._sync_arm()
+
+    def _sync_arm(self) -> None:
+        pb, cid = self._pb, self._cid
+        for j, q in zip(self._joint_index, self._tracker.q):
+            pb.resetJointState(self._robot, j, float(q), physicsClientId=cid)
+
+    def close(self) -> None:
+        if getattr(self, "_cid", None) is not None:
+            with contextlib.suppress(Exception):
+                self._pb.disconnect(physicsClientId=self._cid)
+            self._cid = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- inputs ----------------------------------------------------------------------------
+    def command_trajectory(self, joint_names: Sequence[str], points) -> Trajectory:
+        """Execute `points` [(positions, time_from_start s)] from now, replacing any motion.
+
+        Invalid input raises TrajectoryError, is counted in `rejected`, and (by default) the
+        arm stops; the world keeps running.
+        """
+        try:
+            traj = validate(joint_names, points, self.joint_names, self.lower, self.upper)
+        except TrajectoryError as err:
+            self.reject("trajectory", err.field, str(err))
+            if self.params.stop_on_reject:
+                self._tracker.hold()
+            raise
+        self._tracker.start(traj)
+        return traj
+
+    def hold(self) -> None:
+        """Bring the arm to a stop within its acceleration limits."""
+        self._tracker.hold()
+
+    def set_hand(self, human_id: str, position: Sequence[float]) -> None:
+        """Place a hand; NaN/inf or an unknown id raise ValueError (counted, hand unchanged)."""
+        if human_id not in self.hands:
+            self.reject("hand", "human_id", f"unknown human {human_id!r}")
+            raise ValueError(f"unknown human id {human_id!r} (scenario has {self.human_ids})")
+        p = np.asarray(position, dtype=float).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            self.reject("hand", "point", f"{human_id}: not 3 finite numbers")
+            raise ValueError(f"hand {human_id!r}: position must be 3 finite numbers, got {position!r}")
+        self.hands[human_id] = p.copy()
+        self._pb.resetBasePositionAndOrientation(self._hand_bodies[human_id], p.tolist(),
+                                                 [0, 0, 0, 1], physicsClientId=self._cid)
+
+    def reject(self, source: str, field: str, detail: str) -> SafetyEvent:
+        """Count a rejected input (also used by nodes for inputs the core never sees)."""
+        key = f"{source}.{field}"
+        self.rejected[key] = self.rejected.get(key, 0) + 1
+        ev = SafetyEvent(self.elapsed, REJECTED_INPUT, f"input:{source}", "", float("nan"),
+                         f"{key}: {detail}")
+        self._record(ev)
+        return ev
+
+    # -- stepping --------------------------------------------------------------------------
+    def step(self) -> StepResult:
+        """Advance one dt: move the arm, credit grasps, detect safety events."""
+        result = StepResult()
+        pending = len(self.events)
+        self._tracker.step()
+        self.elapsed = (self.steps + 1) * self.dt
+        self.steps += 1
+        self._sync_arm()
+        q = self._tracker.q
+        tcp = self.tcp_position()
+        # Grasps: the closest agent within D_g of a remaining can takes it.
+        for cid in list(self._remaining):
+            g = self.grasp_points[cid]
+            best, who = self.d_g, None
+            d_robot = float(np.linalg.norm(tcp - g))
+            if d_robot <= best:
+                best, who = d_robot, ROBOT
+            for hid, hp in self.hands.items():
+                d = float(np.linalg.norm(hp - g))
+                if d <= best and (who is None or d < best):
+                    best, who = d, hid
+            if who is not None:
+                self._take(cid, who)
+                result.taken.append((cid, who))
+        if self._remaining == [] and self.completion_time is None:
+            self.completion_time = self.elapsed
+        moving = self.moving
+        self._check_hands(q, moving)
+        self._check_contacts(tcp)
+        result.events = self.events[pending:]
+        return result
+
+    def run_until_settled(self, max_time: float = 30.0) -> None:
+        """Step until the arm reached its trajectory's end (for tests and scripted moves)."""
+        t_end = self.elapsed + max_time
+        while self._tracker.active and self.elapsed < t_end:
+            self.step()
+        self.step()
+
+    def _take(self, can_id: str, agent: str) -> None:
+        self._remaining.remove(can_id)
+        self.taken.append((can_id, agent))
+        body = self._can_bodies.pop(can_id)
+        self._pb.removeBody(body, physicsClientId=self._cid)
+
+    def _check_hands(self, q: np.ndarray, moving: bool) -> None:
+        if not self.hands:
+            return
+        ids = list(self.hands)
+        centers = np.array([self.hands[h] for h in ids])
+        d = _per_sphere_distance(self.robot, q, centers, self.hand_radius)
+        self.separation = float(d.min())
+        self.min_separation = min(self.min_separation, self.separation)
+        for hid, dist in zip(ids, d):
+            key = ("arm", hid)
+            if dist <= 0.0:
+                if key not in self._active_contacts:
+                    self._active_contacts.add(key)
+                    self._record(SafetyEvent(self.elapsed, CONTACT, "arm", hid, 0.0,
+                                             f"arm touches hand (penetration {-dist:.3f} m)"))
+            else:
+                self._active_contacts.discard(key)
+            if moving and dist < self.d_hum:
+                if hid not in self._active_violations:
+                    self._active_violations.add(hid)
+                    self._record(SafetyEvent(
+                        self.elapsed, SEPARATION_VIOLATION, "arm", hid, float(dist),
+                        f"moving arm within D_hum = {self.d_hum:.3f} m of the hand"))
+            else:
+                self._active_violations.discard(hid)
+
+    def _check_contacts(self, tcp: np.ndarray) -> None:
+        pb, cid = self._pb, self._cid
+        pb.performCollisionDetection(physicsClientId=cid)
+        now: set[tuple[str, str]] = set()
+        bodies = {self._table: "table"}
+        bodies.update({b: c for c, b in self._can_bodies.items()})
+        for cp in pb.getContactPoints(bodyA=self._robot, physicsClientId=cid):
+            link, other, dist = cp[3], cp[2], cp[8]
+            if other not in bodies or dist > self.params.contact_margin:
+                continue
+            name = bodies[other]
+            if name == "table" and link in self._static_links:
+                continue
+            if name != "table" and float(np.linalg.norm(tcp - self.grasp_points[name])) \
+                    <= self.params.grasp_approach_radius:
+                continue  # touching the can it is grasping
+            key = (f"arm:{self._link_names.get(link, link)}", name)
+            if key in now:
+                continue
+            now.add(key)
+            if key not in self._active_contacts:
+                self._record(SafetyEvent(self.elapsed, CONTACT, key[0], name, float(min(dist, 0.0)),
+                                         f"arm link touches {name}"))
+        static = {k for k in self._active_contacts if k[0] == "arm"}
+        self._active_contacts = static | now
+
+    def _record(self, ev: SafetyEvent) -> None:
+        self.events.append(ev)
+        self.counts[KIND_NAMES[ev.kind]] += 1
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def joint_positions(self) -> np.ndarray:
+        return self._tracker.q.copy()
+
+    @property
+    def joint_velocities(self) -> np.ndarray:
+        return self._tracker.v.copy()
+
+    @property
+    def moving(self) -> bool:
+        return bool(np.any(np.abs(self._tracker.v) > self.params.moving_speed))
+
+    @property
+    def trajectory_active(self) -> bool:
+        return self._tracker.active
+
+    @property
+    def remaining(self) -> list[str]:
+        return list(self._remaining)
+
+    @property
+    def done(self) -> bool:
+        return not self._remaining
+
+    def tcp_position(self) -> np.ndarray:
+        return _tcp(self.robot, self._tracker.q)
+
+    def cans_by_agent(self) -> dict[str, int]:
+        out: dict[str, int] = {ROBOT: 0}
+        out.update({h: 0 for h in self.human_ids})
+        for _, who in self.taken:
+            out[who] = out.get(who, 0) + 1
+        return out
+
+    def summary(self) -> dict:
+        """The episode's figures (the keys run_stack.sh's summary.json carries)."""
+        return {
+            "scenario": self.scenario.name,
+            "done": self.done,
+            "completion_time_s": self.completion_time,
+            "elapsed_s": self.elapsed,
+            "total": self.total,
+            "remaining": self.remaining,
+            "taken": [{"id": c, "by": a} for c, a in self.taken],
+            "cans_by_agent": self.cans_by_agent(),
+            "min_separation_m": None if math.isinf(self.min_separation) else self.min_separation,
+            "safety_events": {
+                "contacts": self.counts["contact"],
+                "separation_violations": self.counts["separation_violation"],
+                "rejected_inputs": self.counts["rejected_input"],
+                "total": len(self.events),
+            },
+            "rejected_inputs": dict(self.rejected),
+        }
+
+    # -- pictures --------------------------------------------------------------------------
+    def render(self, width: int = 480, height: int = 360, camera: dict | None = None) -> np.ndarray:
+        """An RGB frame (height, width, 3) uint8 from pybullet's TinyRenderer (offline)."""
+        pb = self._pb
+        cam = dict(self.default_camera())
+        cam.update(camera or {})
+        view = pb.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=list(cam["target"]), distance=cam["distance"], yaw=cam["yaw"],
+            pitch=cam["pitch"], roll=0, upAxisIndex=2)
+        proj = pb.computeProjectionMatrixFOV(fov=cam["fov"], aspect=width / height,
+                                             nearVal=0.05, farVal=10.0)
+        _, _, rgba, _, _ = pb.getCameraImage(width, height, view, proj, shadow=0,
+                                             renderer=pb.ER_TINY_RENDERER,
+                                             physicsClientId=self._cid)
+        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+
+    def default_camera(self) -> dict:
+        c = np.asarray(self.scenario.table.center, dtype=float)
+        base = np.asarray(self.scenario.robot_base, dtype=float)
+        target = 0.5 * (c + base)
+        target[2] = c[2] + 0.25
+        return {"target": target.tolist(), "distance": 2.2, "yaw": 50.0, "pitch": -35.0,
+                "fov": 50.0}
+
+    def set_state(self, q: Sequence[float], hands: dict | None = None,
+                  remaining: Iterable[str] | None = None) -> None:
+        """Pose the world directly (replaying a trace for pictures), no events, no grasps."""
+        q = np.asarray(q, dtype=float)
+        self._tracker.q[:] = q
+        self._tracker.v[:] = 0.0
+        self._tracker.hold()
+        self._sync_arm()
+        for hid, p in (hands or {}).items():
+            self.set_hand(hid, p)
+        if remaining is not None:
+            keep = set(remaining)
+            for cid in list(self._remaining):
+                if cid not in keep:
+                    self._remaining.remove(cid)
+                    self._pb.removeBody(self._can_bodies.pop(cid), physicsClientId=self._cid)
+
+
+def _id_key(can_id: str):
+    """Sort can ids naturally (can_2 before can_10)."""
+    head, _, tail = can_id.rpartition("_")
+    return (head, int(tail)) if tail.isdigit() else (can_id, -1)
+
+
+def _tcp(robot, q: np.ndarray) -> np.ndarray:
+    """TCP position (3,) in world from hrc_prm's forward kinematics."""
+    return np.asarray(robot.fk_ee(np.asarray(q, dtype=float)), dtype=float).reshape(3)
+
+
+def _per_sphere_distance(robot, q: np.ndarray, centers: np.ndarray, radius: float) -> np.ndarray:
+    """Arm-surface to sphere-surface distance (m) for each sphere centre: (M,), via hrc_prm.
+
+    hrc_prm's distance_to_sphere pairs configurations with centres, so the one arm pose is
+    repeated once per hand (one batched call).
+    """
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    qs = np.repeat(np.asarray(q, dtype=float).reshape(1, 6), centers.shape[0], axis=0)
+    return np.asarray(robot.distance_to_sphere(qs, centers, radius), dtype=float).reshape(-1)
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """pybullet prints its build time on connect; keep stdout (summaries, JSON) clean."""
+    import sys
+    sys.stdout.flush()
+    try:
+        fd = os.dup(1)
+    except OSError:
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(fd, 1)
+        os.close(fd)

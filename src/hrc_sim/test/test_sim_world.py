@@ -1,0 +1,197 @@
+"""The world core without DDS: trajectories within limits, grasps, safety events, bad input."""
+import math
+
+import numpy as np
+import pytest
+
+from hrc_prm.robot import JOINT_NAMES, RobotModel
+from hrc_prm.scenario import can_grasp_point, load_scenario
+from hrc_sim.episode import run_episode
+from hrc_sim.human import HumanParams
+from hrc_sim.trajectory import TrajectoryError
+from hrc_sim.world import CONTACT, REJECTED_INPUT, SEPARATION_VIOLATION, World
+
+FAST = HumanParams(speed=1.5, noise=0.01, linger=0.1, drop_pause=0.05)
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("default")
+
+
+@pytest.fixture
+def world(scenario):
+    w = World(scenario)
+    yield w
+    w.close()
+
+
+def park_hand(world):
+    """Keep the hand far from the arm so only the commanded motion matters."""
+    world.set_hand("human", (2.5, 2.5, 1.5))
+
+
+def move(world, q, duration=2.0, max_time=10.0):
+    world.command_trajectory(list(JOINT_NAMES), [(list(q), duration)])
+    qs, vs = [world.joint_positions], [world.joint_velocities]
+    t_end = world.elapsed + max_time
+    while world.trajectory_active and world.elapsed < t_end:
+        world.step()
+        qs.append(world.joint_positions)
+        vs.append(world.joint_velocities)
+    world.step()  # the step after arrival reports zero speed
+    return np.array(qs), np.array(vs)
+
+
+def test_trajectory_reaches_target_within_speed_and_acceleration_limits(world):
+    park_hand(world)
+    target = world.home + np.array([0.8, 0.3, -0.4, 0.5, -0.6, 1.0])
+    qs, vs = move(world, target, duration=0.3)  # asks for more than the limits allow
+    assert np.allclose(qs[-1], target, atol=1e-6)
+    assert np.all(np.abs(vs) <= world.velocity_limits + 1e-9)
+    acc = np.abs(np.diff(vs, axis=0)) / world.dt
+    assert np.all(acc <= world.acceleration_limits * (1 + 1e-6))
+    # the limits bind: 1.0 rad at 2 pi rad/s^2 takes at least 2 sqrt(1 / 2 pi) = 0.80 s
+    assert world.elapsed >= 2 * math.sqrt(1.0 / world.acceleration_limits[5]) - 1e-9
+    assert not world.moving
+
+
+def test_time_from_start_is_honoured_when_within_limits(world):
+    park_hand(world)
+    target = world.home + np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])
+    world.command_trajectory(list(JOINT_NAMES), [(list(target), 2.0)])
+    for _ in range(100):  # 1 s: half way along a linear reference
+        world.step()
+    assert world.joint_positions[0] - world.home[0] == pytest.approx(0.15, abs=0.02)
+
+
+def test_joint_names_are_matched_by_name(world):
+    park_hand(world)
+    names = list(reversed(JOINT_NAMES))
+    target = world.home.copy()
+    target[0] += 0.2
+    world.command_trajectory(names, [(list(reversed(target.tolist())), 1.0)])
+    world.run_until_settled()
+    assert np.allclose(world.joint_positions, target, atol=1e-6)
+
+
+def bad_trajectories(world):
+    ok = list(world.home)
+    names = list(JOINT_NAMES)
+    beyond = list(world.home)
+    beyond[2] = world.upper[2] + 0.5
+    return {
+        "unknown joint": (names[:5] + ["gripper_joint"], [(ok, 1.0)]),
+        "missing joint": (names[:5], [(ok[:5], 1.0)]),
+        "NaN": (names, [([math.nan] + ok[1:], 1.0)]),
+        "inf": (names, [(ok[:5] + [math.inf], 1.0)]),
+        "outside limits": (names, [(beyond, 1.0)]),
+        "empty": (names, []),
+        "wrong count": (names, [(ok + [0.0], 1.0)]),
+        "times not increasing": (names, [(ok, 1.0), (ok, 0.5)]),
+    }
+
+
+def test_each_bad_trajectory_is_rejected_counted_and_the_arm_holds_still(world):
+    park_hand(world)
+    # start a motion first: a rejected command must stop it, not let it run on
+    target = world.home + np.array([0.5, 0, 0, 0, 0, 0])
+    world.command_trajectory(list(JOINT_NAMES), [(list(target), 1.0)])
+    for _ in range(30):
+        world.step()
+    cases = bad_trajectories(world)
+    for label, (names, points) in cases.items():
+        with pytest.raises(TrajectoryError):
+            world.command_trajectory(names, points)
+    assert sum(world.rejected.values()) == len(cases)
+    assert world.counts["rejected_input"] == len(cases)
+    assert all(ev.kind == REJECTED_INPUT for ev in world.events)
+    for _ in range(100):  # braking within the limits, then still
+        world.step()
+    q_stop = world.joint_positions
+    assert not world.moving
+    assert abs(q_stop[0] - target[0]) > 0.05, "the rejected command must have stopped the motion"
+    for _ in range(50):
+        world.step()
+    assert np.array_equal(world.joint_positions, q_stop)
+
+
+def test_bad_hand_input_is_dropped_and_counted(world):
+    world.set_hand("human", (1.2, 0.1, 0.9))
+    for bad in [(math.nan, 0, 1), (0, math.inf, 1), (1, 2)]:
+        with pytest.raises(ValueError):
+            world.set_hand("human", bad)
+    with pytest.raises(ValueError):
+        world.set_hand("nobody", (1, 1, 1))
+    assert np.allclose(world.hands["human"], (1.2, 0.1, 0.9))
+    assert sum(world.rejected.values()) == 4
+    world.step()
+
+
+def test_robot_grasp_credits_the_robot_and_removes_the_can(scenario, world):
+    park_hand(world)
+    robot = RobotModel.for_scenario(scenario)
+    can = scenario.can("can_1")
+    q = robot.ik_grasp(can, scenario=scenario)
+    move(world, q, duration=2.0)
+    assert ("can_1", "robot") in world.taken
+    assert "can_1" not in world.remaining
+    assert np.linalg.norm(world.tcp_position() - can_grasp_point(can)) <= scenario.distances.d_g
+    assert world.counts["contact"] == 0
+    assert world.cans_by_agent()["robot"] == 1
+
+
+def test_motion_into_the_hand_is_a_separation_violation_then_a_contact(world):
+    q_goal = world.home + np.array([0.0, 0.6, -0.6, 0.0, 0.0, 0.0])
+    # put the hand on the TCP's path: where the TCP will be at the end of the motion
+    world.set_hand("human", RobotModel.for_scenario(world.scenario).fk_ee(q_goal))
+    move(world, q_goal, duration=1.0)
+    kinds = [ev.kind for ev in world.events]
+    assert SEPARATION_VIOLATION in kinds and CONTACT in kinds
+    assert kinds.index(SEPARATION_VIOLATION) < kinds.index(CONTACT)
+    assert world.min_separation <= 0.0
+    assert world.counts["separation_violation"] == 1, "one event per violation, not per step"
+
+
+def test_standing_arm_near_a_hand_is_not_a_violation(world):
+    tcp = world.tcp_position()
+    world.set_hand("human", tcp + np.array([0.0, 0.0, 0.15]))
+    for _ in range(20):
+        world.step()
+    assert world.separation < world.d_hum
+    assert world.counts["separation_violation"] == 0
+
+
+def test_arm_into_the_table_is_a_contact_event(world):
+    park_hand(world)
+    q = world.home.copy()
+    q[1], q[2] = -0.5, 1.5  # shoulder lowered: the TCP ends 0.18 m below the table top
+    move(world, q, duration=1.5)
+    names = {(ev.agent_a, ev.agent_b) for ev in world.events if ev.kind == CONTACT}
+    assert any(b == "table" for _, b in names), names
+
+
+def test_human_alone_clears_the_default_table_and_same_seed_same_episode(scenario):
+    a = run_episode(scenario, seed=5, human_params=FAST, trace_rate_hz=10)
+    b = run_episode(scenario, seed=5, human_params=FAST, trace_rate_hz=10)
+    c = run_episode(scenario, seed=6, human_params=FAST, trace_rate_hz=10)
+    assert a.summary["done"] and a.summary["cans_by_agent"] == {"robot": 0, "human": 6}
+    assert a.summary == b.summary and a.trace == b.trace
+    assert [t["id"] for t in a.summary["taken"]] != [t["id"] for t in c.summary["taken"]] \
+        or a.trace != c.trace
+    assert a.summary["safety_events"]["contacts"] == 0
+
+
+def test_two_humans_share_the_table():
+    s = load_scenario("two_humans")
+    ep = run_episode(s, seed=1, human_params=FAST)
+    assert ep.summary["done"]
+    by = ep.summary["cans_by_agent"]
+    assert sum(by.values()) == len(s.cans) and by["robot"] == 0
+    assert all(by[h.id] > 0 for h in s.humans), by
+
+
+def test_render_gives_a_picture_of_the_scene(world):
+    img = world.render(160, 120)
+    assert img.shape == (120, 160, 3) and img.dtype == np.uint8
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 20  # not a blank frame
