@@ -140,6 +140,7 @@ class Despot:
         # one random number per scenario per depth: scenario k at depth d
         # always uses randoms[k, d], whatever path led there
         self.randoms = rng.random((K, cfg.search_depth + 1))
+        self._randoms_by_depth = np.ascontiguousarray(self.randoms.T)
         self.scenario_states = root_states
         self._reset_tree()
         stats = SearchStats()
@@ -214,35 +215,39 @@ class Despot:
         if self._lower_fn is not None:
             vals = np.asarray(self._lower_fn(states), dtype=np.float64) * (self._disc_list[depth] / K)
             return np.bincount(groups, weights=vals, minlength=n_groups), None
-        vals, first = self._rollout(states, scen, groups, depth)
-        return np.bincount(groups, weights=vals, minlength=n_groups) / K, first
+        sums, first = self._rollout(states, scen, groups, n_groups, depth)
+        return sums / K, first
 
-    def _rollout(self, states, scen, groups, depth):
-        """Discounted default-policy return of each scenario from ``depth`` to
-        the search depth, all groups stepped together."""
+    def _rollout(self, states, scen, groups, n_groups, depth):
+        """Per-group sums of the discounted default-policy returns from
+        ``depth`` to the search depth; all groups step together."""
         model = self.model
         D = self.config.search_depth
-        n = len(scen)
-        values = np.zeros(n, dtype=np.float64)
-        alive = np.arange(n)
+        disc = self._disc_list
+        totals = np.zeros(n_groups, dtype=np.float64)
+        acc = np.zeros(len(scen), dtype=np.float64)
+        rnd_d = self._randoms_by_depth
         first = None
         d = depth
-        while d < D and alive.size:
+        while d < D and len(acc):
             acts = np.asarray(model.default_action(states, d, groups), dtype=np.int64)
             if first is None:
                 first = acts
-            rnd = self.randoms[scen, d]
-            nxt, rew, _, term = self._step_mixed(states, acts, rnd)
-            values[alive] += self._disc_list[d] * rew
+            nxt, rew, _, term = self._step_mixed(states, acts, rnd_d[d][scen])
+            acc += disc[d] * rew
             if term.any():
-                keep = ~term
-                alive = alive[keep]
+                done = np.asarray(term, dtype=bool)
+                totals += np.bincount(groups[done], weights=acc[done], minlength=n_groups)
+                keep = ~done
+                acc = acc[keep]
                 nxt = nxt[keep]
                 scen = scen[keep]
                 groups = groups[keep]
             states = nxt
             d += 1
-        return values, first
+        if len(acc):
+            totals += np.bincount(groups, weights=acc, minlength=n_groups)
+        return totals, first
 
     def _step_mixed(self, states, acts, rnd):
         """Step with one action per scenario, batching by action if needed."""
@@ -276,7 +281,7 @@ class Despot:
         states = self.v_states[v]
         n = len(scen)
         A = self.actions.size
-        rnd = self.randoms[scen, d]
+        rnd = self._randoms_by_depth[d][scen]
         if self._batched:
             tile = np.tile(np.arange(n), A)
             acts = np.repeat(self.actions, n)

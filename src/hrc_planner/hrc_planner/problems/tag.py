@@ -1,7 +1,8 @@
 """Tag as the C++ DESPOT example defines it.
 
 A 29-cell map (5 rows x 10 columns; in the top three rows only columns 5-7
-are open).  State (K, 2) int64: robot cell, opponent cell.  Actions 0 North,
+are open).  State (K, 1) int64: the pair code robot * 29 + opponent (one
+column keeps a step to a few table look-ups).  Actions 0 North,
 1 East, 2 South, 3 West, 4 Tag.  Observation: the robot's cell, or SAME (29)
 when robot and opponent share a cell; no noise.
 Bounds: upper "SP" (shortest-path distance d: -(1 - g^d)/(1 - g) + 10 g^d),
@@ -48,7 +49,9 @@ class Tag(Model):
         g = discount
         d = self._dist
         self._sp_bound = -(1.0 - g ** d) / (1.0 - g) + 10.0 * g ** d
+        self._sp_bound_pair = self._sp_bound.reshape(-1)
         self._policy = self._mdp_policy()
+        self._build_step_tables()
 
     def _build_opponent(self, index):
         """Cumulative distribution of the opponent's next cell per (robot, opponent)."""
@@ -82,6 +85,26 @@ class Tag(Model):
         # exact probabilities for the MDP: prob[p, j]
         prob = np.diff(np.concatenate((np.zeros((nc * nc, 1)), np.minimum(cum, 1.0)), axis=1), axis=1)
         self._opp_prob = prob
+        # _opp5[p * 5 + b]: the opponent's next cell when the random number is in [b/5, (b+1)/5)
+        mids = (np.arange(5) + 0.5) / 5.0
+        j = (mids[None, :, None] >= cum[:, None, :]).sum(axis=2)
+        self._opp5 = np.take_along_axis(nxt, j, axis=1).reshape(-1)
+
+    def _build_step_tables(self):
+        nc = self.num_cells
+        pairs = np.arange(nc * nc)
+        rob, opp = pairs // nc, pairs % nc
+        pa_rob = np.repeat(rob, 5)
+        pa_opp = np.repeat(opp, 5)
+        pa_act = np.tile(np.arange(5), nc * nc)
+        caught = (pa_act == TAG) & (pa_rob == pa_opp)
+        self._caught_pa = caught
+        self._reward_pa = np.where(pa_act == TAG, np.where(caught, 10.0, -10.0), -1.0)
+        nrob = self._nb[pa_rob, pa_act]
+        # the opponent moves from the positions before the robot's move
+        opp_next = self._opp5.reshape(nc * nc, 5)[np.repeat(pairs, 5)]     # (pa, bucket)
+        self._next_pair = (nrob[:, None] * nc + opp_next).reshape(-1)
+        self._obs_pair = np.where(rob == opp, self.SAME, rob).astype(np.int64)
 
     def _shortest_paths(self):
         nc = self.num_cells
@@ -128,39 +151,35 @@ class Tag(Model):
 
     # --------------------------------------------------------------- model
     def step(self, states, action, randoms):
-        rob = states[:, 0]
-        opp = states[:, 1]
-        K = len(states)
-        a = np.broadcast_to(np.asarray(action, dtype=np.int64), (K,))
-        is_tag = a == TAG
-        caught = is_tag & (rob == opp)
-        reward = np.where(is_tag, np.where(caught, 10.0, -10.0), -1.0)
-        p = rob * self.num_cells + opp
-        j = (randoms[:, None] >= self._opp_cum[p]).sum(axis=1)
-        nopp = self._opp_next[p, j]
-        nrob = self._nb[rob, a]
-        obs = np.where(nrob == nopp, self.SAME, nrob)
-        return np.stack((nrob, nopp), axis=1), reward, obs, caught
+        # every opponent outcome probability is a multiple of 0.2, so the
+        # whole step is table look-ups on (pair, action, fifth of the random)
+        pa = states[:, 0] * 5 + action
+        nxt = self._next_pair[pa * 5 + (randoms * 5.0).astype(np.int64)]
+        return nxt[:, None], self._reward_pa[pa], self._obs_pair[nxt], self._caught_pa[pa]
+
+    def decode(self, states):
+        """(robot cells, opponent cells) of a state batch."""
+        return states[:, 0] // self.num_cells, states[:, 0] % self.num_cells
+
+    def encode(self, rob, opp):
+        return (np.asarray(rob, dtype=np.int64) * self.num_cells + opp).reshape(-1, 1)
 
     def initial_belief(self, rng, n):
-        return rng.integers(0, self.num_cells, size=(n, 2))
+        return rng.integers(0, self.num_cells * self.num_cells, size=(n, 1))
 
     def recover_belief(self, rng, n, action, obs):
         """The robot's cell is known unless obs is SAME; there the opponent
         is with it.  Without a robot cell (SAME), fall back to the prior."""
         if obs == self.SAME:
             return None
-        s = np.empty((n, 2), dtype=np.int64)
-        s[:, 0] = obs
         others = np.delete(np.arange(self.num_cells), obs)
-        s[:, 1] = rng.choice(others, size=n)
-        return s
+        return self.encode(np.full(n, obs), rng.choice(others, size=n))
 
     def default_action(self, states, depth, groups=None):
         """MODE-MDP: each group acts as the MDP policy would in its most likely
         (robot, opponent) state, ties to the lowest index."""
         nc2 = self.num_cells * self.num_cells
-        pair = states[:, 0] * self.num_cells + states[:, 1]
+        pair = states[:, 0]
         if groups is None:
             mode = np.bincount(pair, minlength=nc2).argmax()
             return np.full(len(states), self._policy[mode], dtype=np.int64)
@@ -169,4 +188,4 @@ class Tag(Model):
         return self._policy[counts.argmax(axis=1)][groups]
 
     def upper_bound(self, states):
-        return self._sp_bound[states[:, 0], states[:, 1]]
+        return self._sp_bound_pair[states[:, 0]]

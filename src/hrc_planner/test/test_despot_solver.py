@@ -1,0 +1,132 @@
+"""Solver behaviour: determinism, edge cases, pruning, time budget."""
+
+import time
+
+import numpy as np
+import pytest
+
+from hrc_planner.despot import Despot, DespotConfig
+from hrc_planner.problems.chain import Chain
+from hrc_planner.problems.rocksample import RockSample
+from hrc_planner.problems.tag import Tag
+from hrc_planner.problems.tiger import Tiger
+
+
+def _stats_tuple(st):
+    return (st.trials, st.belief_nodes, st.action_nodes, st.expanded, st.max_depth,
+            st.root_lower, st.root_upper, st.root_lower_reg, st.root_upper_reg, st.stop_reason)
+
+
+@pytest.mark.parametrize('model_cls', [RockSample, Tag])
+def test_same_seed_same_trials_identical(model_cls):
+    model = model_cls()
+    belief = model.initial_belief(np.random.default_rng(3), 1000)
+    cfg = DespotConfig(num_scenarios=200, pruning=0.01)
+    a = Despot(model, cfg).search(belief, np.random.default_rng(7), max_trials=15)
+    b = Despot(model, cfg).search(belief, np.random.default_rng(7), max_trials=15)
+    assert a.action == b.action
+    assert _stats_tuple(a.stats) == _stats_tuple(b.stats)
+    assert a.stats.trials == 15
+    c = Despot(model, cfg).search(belief, np.random.default_rng(8), max_trials=15)
+    assert _stats_tuple(c.stats) != _stats_tuple(a.stats)   # the seed matters
+
+
+def test_zero_budget_returns_default_action():
+    """No trial runs; the root holds its initial bounds; the action is the
+    default policy's (RockSample's EAST), for a trial and a time budget."""
+    model = RockSample()
+    belief = model.initial_belief(np.random.default_rng(0), 500)
+    for kw in ({'max_trials': 0}, {'time_budget': 0.0}):
+        res = Despot(model, DespotConfig(num_scenarios=100)).search(
+            belief, np.random.default_rng(1), **kw)
+        assert res.stats.trials == 0 and res.stats.expanded == 0
+        assert res.stats.belief_nodes == 1
+        assert res.action == 1 and res.stats.used_default
+        assert res.stats.root_lower == pytest.approx(10 * 0.95 ** 6)
+
+
+def test_no_gap_returns_default_action_without_trials():
+    model = Chain(n=5, tight=True)
+    res = Despot(model, DespotConfig(num_scenarios=10)).search(
+        model.initial_belief(np.random.default_rng(0), 10), np.random.default_rng(0), max_trials=50)
+    assert res.stats.stop_reason == 'no_gap'
+    assert res.stats.trials == 0 and res.stats.used_default
+    assert res.action == 1
+    assert res.stats.root_lower == pytest.approx(model.exact_value(0))
+
+
+def test_single_action_problem():
+    """With one legal action the search is skipped and that action returned."""
+    model = Chain(n=5, num_actions=1)
+    res = Despot(model, DespotConfig(num_scenarios=10)).search(
+        model.initial_belief(np.random.default_rng(0), 10), np.random.default_rng(0),
+        time_budget=1.0)
+    assert res.action == 0
+    assert res.stats.stop_reason == 'single_action' and res.stats.trials == 0
+    assert res.stats.elapsed_s < 0.1
+
+
+def test_terminal_branches_have_no_children_and_exact_values():
+    """Opening a door ends Tiger: that action node has no belief children and
+    its bounds equal its immediate (weighted) reward."""
+    model = Tiger(horizon=3)
+    solver = Despot(model, DespotConfig(num_scenarios=50, search_depth=10))
+    solver.search(model.initial_belief(np.random.default_rng(0), 100),
+                  np.random.default_rng(1), max_trials=10)
+    q0 = solver.v_q0[0]
+    for q in (q0 + 1, q0 + 2):        # open left, open right
+        assert solver.q_children[q] == []
+        assert solver.q_L[q] == pytest.approx(solver.q_R[q])
+        assert solver.q_U[q] == pytest.approx(solver.q_R[q])
+    # no belief node at depth 3 exists: the horizon is terminal
+    assert max(solver.v_depth) <= 3 - 1 + 1 and all(
+        len(solver.v_scen[v]) > 0 for v in range(len(solver.v_depth)))
+    assert 3 not in solver.v_depth
+
+
+def test_pruning_gives_smaller_tree():
+    model = Tag()
+    belief = model.initial_belief(np.random.default_rng(4), 1000)
+    sizes = {}
+    for lam in (0.0, 0.5):
+        res = Despot(model, DespotConfig(num_scenarios=100, pruning=lam)).search(
+            belief, np.random.default_rng(11), max_trials=60)
+        sizes[lam] = res.stats.belief_nodes
+    assert sizes[0.5] < sizes[0.0]
+
+
+def test_pruning_scenarios_identical():
+    """Lambda changes the tree, not the scenarios it is built on."""
+    model = Tag()
+    belief = model.initial_belief(np.random.default_rng(4), 1000)
+    s0 = Despot(model, DespotConfig(num_scenarios=50, pruning=0.0))
+    s1 = Despot(model, DespotConfig(num_scenarios=50, pruning=0.5))
+    s0.search(belief, np.random.default_rng(2), max_trials=5)
+    s1.search(belief, np.random.default_rng(2), max_trials=5)
+    assert np.array_equal(s0.scenario_states, s1.scenario_states)
+    assert np.array_equal(s0.randoms, s1.randoms)
+
+
+@pytest.mark.parametrize('model_cls,budget', [(RockSample, 0.05), (Tag, 0.05)])
+def test_time_budget_honoured(model_cls, budget):
+    model = model_cls()
+    belief = model.initial_belief(np.random.default_rng(0), 2000)
+    solver = Despot(model, DespotConfig(num_scenarios=500, pruning=0.01))
+    times = []
+    for i in range(5):
+        t0 = time.perf_counter()
+        res = solver.search(belief, np.random.default_rng(i), time_budget=budget)
+        times.append(time.perf_counter() - t0)
+        assert res.stats.trials >= 1
+    # 10 ms is the target (see the benchmark's p99); the test allows for a
+    # loaded shared machine
+    assert np.median(times) < budget + 0.010
+    assert max(times) < budget + 0.030
+
+
+def test_weighted_particles_sampled_by_weight():
+    model = Chain(n=5)
+    particles = np.array([[0], [1], [2]])
+    solver = Despot(model, DespotConfig(num_scenarios=300))
+    solver.search(particles, np.random.default_rng(0), weights=[0.0, 1.0, 0.0], max_trials=0)
+    assert (solver.scenario_states[:, 0] == 1).all()
