@@ -1,0 +1,192 @@
+"""One headless episode: the world, human, belief and planner cores stepped in one process.
+
+The same cores the ROS nodes wrap, with no DDS and no real-time waits, so hundreds of seeded
+episodes run in batch. The loop mirrors the live graph: the human moves its hand every world
+step, the belief takes a hand point at the hand topic's rate, and every control step the
+planner decides from what the robot can observe and commands a short joint trajectory.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    scenario: str = "default"
+    algorithm: str = "despot"
+    seed: int = 0
+    max_time_s: float = 120.0
+    control_dt: float = 0.1          # s, planner period
+    hand_rate_hz: float = 20.0       # belief updates per second
+    # DESPOT: a trial budget makes results independent of the machine's load; None uses time.
+    trials_per_step: int | None = 40
+    time_per_step_s: float | None = None
+    num_scenarios: int = 48
+    search_depth: int = 40
+    pruning: float = 0.0
+    # Roadmap (cached; see hrc_prm.roadmap.load_or_build)
+    n_prm: int = 1000
+    k: int = 10
+    roadmap_seed: int = 0
+    cache_dir: str | None = None
+    # Human behaviour (hrc_sim.human.HumanParams fields)
+    human_speed: float = 0.5
+    human_noise: float = 0.01
+    erratic_switch_prob: float = 0.0
+
+
+@dataclass
+class EpisodeResult:
+    config: dict
+    done: bool
+    completion_time_s: float | None
+    cans_by_agent: dict
+    contacts: int
+    separation_violations: int
+    min_separation_m: float | None
+    brakes: int
+    conflicts: int
+    decisions: int
+    decision_times_s: list = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+class Setup:
+    """What an episode needs that does not change between episodes of one scenario."""
+
+    def __init__(self, cfg: EpisodeConfig):
+        from hrc_prm.roadmap import load_or_build
+        from hrc_prm.robot import RobotModel
+        from hrc_prm.scenario import load_scenario
+        from hrc_planner.pomdp.hrc_model import RoadmapArrays
+
+        self.scenario = load_scenario(cfg.scenario)
+        self.robot = RobotModel.for_scenario(self.scenario)
+        self.roadmap = load_or_build(self.scenario, self.robot, n_prm=cfg.n_prm, k=cfg.k,
+                                     seed=cfg.roadmap_seed, cache_dir=cfg.cache_dir,
+                                     log=lambda *a, **k: None)
+        self.arrays = RoadmapArrays.from_roadmap(self.roadmap, self.robot, self.scenario)
+
+
+_SETUPS: dict = {}
+
+
+def get_setup(cfg: EpisodeConfig) -> Setup:
+    key = (cfg.scenario, cfg.n_prm, cfg.k, cfg.roadmap_seed, cfg.cache_dir)
+    if key not in _SETUPS:
+        _SETUPS[key] = Setup(cfg)
+    return _SETUPS[key]
+
+
+def model_params_for(scenario, dt: float):
+    from hrc_planner.pomdp.hrc_model import ModelParams
+    d = scenario.distances
+    return ModelParams(dt=dt, d_g=d.d_g, d_obs=d.d_obs, d_hum=d.d_hum, d_far=d.d_far,
+                       hand_radius=scenario.hand_radius)
+
+
+def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
+    """Run one seeded episode to completion (or max_time_s); deterministic for a trial budget."""
+    from hrc_belief.goal_inference import HumanBeliefs
+    from hrc_planner.despot.solver import DespotConfig
+    from hrc_planner.pomdp.hrc_model import HrcModel, HumanMotion
+    from hrc_planner.pomdp.planners import PlannerInput, make_planner
+    from hrc_prm.robot import JOINT_NAMES
+    from hrc_prm.scenario import can_grasp_point
+    from hrc_sim.human import HumanParams, humans_for_scenario
+    from hrc_sim.world import World
+
+    wall0 = time.perf_counter()
+    setup = get_setup(cfg)
+    sc, rm = setup.scenario, setup.roadmap
+    goal_ids = list(rm.goal_ids)
+    goal_index = {g: i for i, g in enumerate(goal_ids)}
+    human_ids = [h.id for h in sc.humans]
+
+    mp = model_params_for(sc, cfg.control_dt)
+    mp = type(mp)(**{**mp.__dict__, "human": HumanMotion(speed=cfg.human_speed,
+                                                          noise=cfg.human_noise)})
+    model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp)
+    planner = make_planner(
+        cfg.algorithm, model, rm,
+        config=DespotConfig(num_scenarios=cfg.num_scenarios, search_depth=cfg.search_depth,
+                            pruning=cfg.pruning),
+        time_budget=cfg.time_per_step_s, max_trials=cfg.trials_per_step, seed=cfg.seed)
+
+    world = World(sc, setup.robot)
+    humans = humans_for_scenario(sc, HumanParams(speed=cfg.human_speed, noise=cfg.human_noise,
+                                                 erratic_switch_prob=cfg.erratic_switch_prob),
+                                 seed=cfg.seed)
+    beliefs = HumanBeliefs(human_ids)
+    points = {c.id: can_grasp_point(c) for c in sc.cans}
+
+    def sync_goals():
+        rem = world.remaining
+        beliefs.set_goals(rem, np.array([points[c] for c in rem]).reshape(-1, 3))
+
+    sync_goals()
+    substeps = max(1, int(round(cfg.control_dt / world.dt)))
+    hand_every = max(1, int(round(1.0 / (cfg.hand_rate_hz * world.dt))))
+    brakes = conflicts = 0
+    decision_times = []
+    target = -1
+    step = 0
+    try:
+        while not world.done and world.elapsed < cfg.max_time_s:
+            remaining_ids = set(world.remaining)
+            remaining = np.array([g in remaining_ids for g in goal_ids])
+            probs = []
+            for h in human_ids:
+                est = beliefs[h]
+                p = np.zeros(len(goal_ids))
+                for gid, pr in zip(est.goal_ids, est.probabilities):
+                    p[goal_index[gid]] = pr
+                probs.append(p)
+            true_goals = [goal_index.get(m.goal_id, -1) for m in humans]
+            inp = PlannerInput(world.joint_positions, [world.hands[h] for h in human_ids],
+                               remaining, probs, true_goals)
+            t0 = time.perf_counter()
+            decision = planner.decide(inp)
+            decision_times.append(time.perf_counter() - t0)
+            if decision.kind == "brake":
+                brakes += 1
+                world.hold()
+            else:
+                world.command_trajectory(JOINT_NAMES, list(zip(decision.waypoints, decision.times)))
+            target = decision.target
+            for _ in range(substeps):
+                hands = humans.step(world.dt, world.remaining)
+                for hid, pos in hands.items():
+                    world.set_hand(hid, pos)
+                res = world.step()
+                step += 1
+                if res.taken:
+                    for cid, who in res.taken:
+                        if who != "robot" and target >= 0 and goal_ids[target] == cid:
+                            conflicts += 1
+                    sync_goals()
+                if step % hand_every == 0:
+                    for hid in human_ids:
+                        beliefs.update(hid, world.elapsed, world.hands[hid])
+                if world.done:
+                    break
+        summary = world.summary()
+    finally:
+        world.close()
+    ms = summary["min_separation_m"]
+    return EpisodeResult(
+        config=asdict(cfg), done=bool(summary["done"]),
+        completion_time_s=summary["completion_time_s"],
+        cans_by_agent=summary["cans_by_agent"],
+        contacts=int(summary["safety_events"]["contacts"]),
+        separation_violations=int(summary["safety_events"]["separation_violations"]),
+        min_separation_m=None if ms is None or not math.isfinite(ms) else float(ms),
+        brakes=brakes, conflicts=conflicts, decisions=len(decision_times),
+        decision_times_s=decision_times, wall_time_s=time.perf_counter() - wall0)

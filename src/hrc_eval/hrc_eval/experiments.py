@@ -1,0 +1,217 @@
+"""Batch experiments: many seeded headless episodes per algorithm, aggregated.
+
+Episodes are independent, so they go through a `concurrent.futures.Executor`: a process pool
+here (`--workers N`), or any executor with the same interface (Ray's and Dask's
+`concurrent.futures` adapters) for users who outgrow one machine.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from hrc_eval.episode import EpisodeConfig, run_episode
+
+ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
+
+
+def episode_seeds(root_seed: int, episodes: int) -> list[int]:
+    """Seeds of the episodes of a run: the same for every algorithm (paired comparison)."""
+    ss = np.random.SeedSequence(root_seed)
+    return [int(s.generate_state(1)[0]) for s in ss.spawn(episodes)]
+
+
+def _run(cfg: EpisodeConfig) -> dict:
+    return run_episode(cfg).as_dict()
+
+
+def run_batch(configs: list[EpisodeConfig], executor: Executor | None = None,
+              progress: bool = True) -> list[dict]:
+    """Run every config; results come back in the order of `configs`."""
+    results: list[dict | None] = [None] * len(configs)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(configs), desc="episodes", unit="ep", file=sys.stderr)
+    if executor is None:
+        for i, cfg in enumerate(configs):
+            results[i] = _run(cfg)
+            if bar:
+                bar.update()
+    else:
+        futures = {executor.submit(_run, cfg): i for i, cfg in enumerate(configs)}
+        for fut in as_completed(futures):
+            results[futures[fut]] = fut.result()
+            if bar:
+                bar.update()
+    if bar:
+        bar.close()
+    return results  # type: ignore[return-value]
+
+
+def _stderr(x) -> float:
+    x = np.asarray(x, dtype=float)
+    return float(x.std(ddof=1) / math.sqrt(len(x))) if len(x) > 1 else 0.0
+
+
+def aggregate(results: list[dict]) -> dict:
+    """Per-algorithm figures (the keys of results.json)."""
+    out = {}
+    for alg in dict.fromkeys(r["config"]["algorithm"] for r in results):
+        rs = [r for r in results if r["config"]["algorithm"] == alg]
+        done = [r for r in rs if r["done"]]
+        ct = [r["completion_time_s"] for r in done]
+        dts = np.concatenate([np.asarray(r["decision_times_s"], float) for r in rs]) if rs else np.zeros(0)
+        seps = [r["min_separation_m"] for r in rs if r["min_separation_m"] is not None]
+        agents = sorted({a for r in rs for a in r["cans_by_agent"]})
+        out[alg] = {
+            "episodes": len(rs),
+            "done": len(done),
+            "completion_time_mean_s": float(np.mean(ct)) if ct else None,
+            "completion_time_stderr_s": _stderr(ct) if ct else None,
+            "completion_time_median_s": float(np.median(ct)) if ct else None,
+            "contacts": int(sum(r["contacts"] for r in rs)),
+            "separation_violations": int(sum(r["separation_violations"] for r in rs)),
+            "separation_violations_mean": float(np.mean([r["separation_violations"] for r in rs])),
+            "min_separation_m": float(min(seps)) if seps else None,
+            "brakes_mean": float(np.mean([r["brakes"] for r in rs])),
+            "conflicts_mean": float(np.mean([r["conflicts"] for r in rs])),
+            "cans_by_agent_mean": {a: float(np.mean([r["cans_by_agent"].get(a, 0) for r in rs]))
+                                   for a in agents},
+            "decision_time_p50_s": float(np.percentile(dts, 50)) if dts.size else None,
+            "decision_time_p99_s": float(np.percentile(dts, 99)) if dts.size else None,
+            "wall_time_mean_s": float(np.mean([r["wall_time_s"] for r in rs])),
+        }
+    return out
+
+
+def format_table(agg: dict, title: str = "") -> str:
+    head = ("algorithm", "eps", "done", "time [s]", "robot cans", "contacts", "sep.viol",
+            "min sep [m]", "brakes", "conflicts", "dec p50 [ms]", "dec p99 [ms]")
+    rows = []
+    for alg, a in agg.items():
+        t = (f"{a['completion_time_mean_s']:.2f} +- {a['completion_time_stderr_s']:.2f}"
+             if a["completion_time_mean_s"] is not None else "-")
+        rows.append((alg, str(a["episodes"]), str(a["done"]), t,
+                     f"{a['cans_by_agent_mean'].get('robot', 0):.2f}", str(a["contacts"]),
+                     f"{a['separation_violations_mean']:.2f}",
+                     "-" if a["min_separation_m"] is None else f"{a['min_separation_m']:.3f}",
+                     f"{a['brakes_mean']:.1f}", f"{a['conflicts_mean']:.2f}",
+                     f"{1e3 * a['decision_time_p50_s']:.1f}", f"{1e3 * a['decision_time_p99_s']:.1f}"))
+    lines = [f"| {' | '.join(head)} |", "|" + "---|" * len(head)]
+    lines += [f"| {' | '.join(r)} |" for r in rows]
+    return (f"{title}\n" if title else "") + "\n".join(lines)
+
+
+def plot(results: list[dict], agg: dict, out_dir: Path) -> list[str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    algs = list(agg)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    data = [[r["completion_time_s"] for r in results
+             if r["config"]["algorithm"] == a and r["done"]] for a in algs]
+    axes[0].boxplot(data, tick_labels=algs)
+    axes[0].set_ylabel("completion time [s]")
+    axes[0].set_title("time to clear the table")
+    dts = [1e3 * np.concatenate([np.asarray(r["decision_times_s"]) for r in results
+                                 if r["config"]["algorithm"] == a]) for a in algs]
+    axes[1].boxplot(dts, tick_labels=algs, showfliers=False)
+    axes[1].axhline(100.0, color="r", lw=0.8, ls="--", label="control step")
+    axes[1].set_ylabel("decision time [ms]")
+    axes[1].legend()
+    fig.tight_layout()
+    p = out_dir / "experiments.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    paths.append(str(p))
+    return paths
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="run_experiments",
+        description="Run seeded headless episodes (world, human, belief and planner cores, no DDS) "
+                    "for several algorithms and write DIR/results.json, a table and plots.")
+    ap.add_argument("--algorithms", default="despot,predict_then_act,greedy,oracle",
+                    help="comma-separated, from: " + ", ".join(ALGORITHMS))
+    ap.add_argument("--scenario", default="default", help="scenario name or YAML path")
+    ap.add_argument("--episodes", type=int, default=20, help="episodes per algorithm")
+    ap.add_argument("--seed", type=int, default=0, help="root seed (episode seeds derive from it)")
+    ap.add_argument("--out", default=None, help="output folder (default runs/experiments-<time>)")
+    ap.add_argument("--workers", type=int, default=1, help="parallel processes (1: in-process)")
+    ap.add_argument("--trials-per-step", type=int, default=EpisodeConfig.trials_per_step,
+                    help="DESPOT trial budget per decision (deterministic); 0 to use --time-per-step")
+    ap.add_argument("--time-per-step", type=float, default=None,
+                    help="DESPOT wall-time budget per decision in s (machine-dependent results)")
+    ap.add_argument("--scenarios-k", type=int, default=EpisodeConfig.num_scenarios,
+                    help="DESPOT scenarios K")
+    ap.add_argument("--depth", type=int, default=EpisodeConfig.search_depth, help="DESPOT depth")
+    ap.add_argument("--pruning", type=float, default=0.0, help="DESPOT lambda")
+    ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
+                    help="episode time limit in simulated seconds")
+    ap.add_argument("--human-speed", type=float, default=EpisodeConfig.human_speed)
+    ap.add_argument("--human-noise", type=float, default=EpisodeConfig.human_noise)
+    ap.add_argument("--erratic", type=float, default=0.0, help="erratic goal-switch probability")
+    ap.add_argument("--cache-dir", default=None, help="roadmap cache folder")
+    ap.add_argument("--no-progress", action="store_true")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    algs = [a.strip() for a in args.algorithms.split(",") if a.strip()]
+    bad = [a for a in algs if a not in ALGORITHMS]
+    if bad:
+        print(f"run_experiments: unknown algorithm(s) {bad}; choose from {ALGORITHMS}", file=sys.stderr)
+        return 2
+    if args.episodes < 1:
+        print("run_experiments: --episodes must be >= 1", file=sys.stderr)
+        return 2
+    out = Path(args.out or f"runs/experiments-{time.strftime('%Y%m%d-%H%M%S')}")
+    out.mkdir(parents=True, exist_ok=True)
+    base = EpisodeConfig(
+        scenario=args.scenario, max_time_s=args.max_time,
+        trials_per_step=args.trials_per_step or None, time_per_step_s=args.time_per_step,
+        num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
+        human_speed=args.human_speed, human_noise=args.human_noise,
+        erratic_switch_prob=args.erratic, cache_dir=args.cache_dir)
+    seeds = episode_seeds(args.seed, args.episodes)
+    configs = [replace(base, algorithm=a, seed=s) for a in algs for s in seeds]
+    # Build (or load) the roadmap once before forking workers.
+    from hrc_eval.episode import get_setup
+    get_setup(base)
+    t0 = time.perf_counter()
+    if args.workers > 1:
+        with ProcessPoolExecutor(max_workers=args.workers) as ex:
+            results = run_batch(configs, ex, progress=not args.no_progress)
+    else:
+        results = run_batch(configs, None, progress=not args.no_progress)
+    agg = aggregate(results)
+    table = format_table(agg, f"scenario {args.scenario}, {args.episodes} episodes per algorithm, "
+                              f"seed {args.seed}")
+    doc = {"scenario": args.scenario, "episodes_per_algorithm": args.episodes, "seed": args.seed,
+           "config": {f.name: getattr(base, f.name) for f in fields(base) if f.name not in ("algorithm", "seed")},
+           "wall_time_s": time.perf_counter() - t0, "algorithms": agg, "episodes": results}
+    doc.update(agg)  # per-algorithm keys at the top level too
+    (out / "results.json").write_text(json.dumps(doc, indent=1))
+    (out / "table.md").write_text(table + "\n")
+    plot(results, agg, out)
+    print(table)
+    print(f"wrote {out / 'results.json'}")
+    print(json.dumps({a: {k: v for k, v in agg[a].items() if not isinstance(v, dict)} for a in agg}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hrc_eval</name>
+  <version>0.1.0</version>
+  <description>Measuring hrc runs: the headless experiment runner (world, human, belief and planner cores without DDS).</description>
+  <maintainer email="hrc@example.org">hrc developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>hrc_prm</exec_depend>
+  <exec_depend>hrc_sim</exec_depend>
+  <exec_depend>hrc_belief</exec_depend>
+  <exec_depend>hrc_planner</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = "hrc_eval"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="hrc developers",
+    maintainer_email="hrc@example.org",
+    description="Headless experiment runner for hrc.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "run_experiments = hrc_eval.experiments:main",
+        ],
+    },
+)

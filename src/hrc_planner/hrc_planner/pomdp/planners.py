@@ -1,0 +1,308 @@
+"""Decision makers of one control step: DESPOT (and its oracle variant) and the baselines.
+
+Each planner turns what the robot observes (`PlannerInput`: joint angles, hand points,
+remaining cans, goal beliefs) into a `Decision`: an action of the HRC model and the joint
+waypoints that carry it out over the next control steps. No rclpy: the planner node and the
+headless experiment runner call the same code.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from hrc_planner.despot.solver import Despot, DespotConfig
+from hrc_planner.pomdp.hrc_model import HrcModel, _point_segment_distance
+
+ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
+
+
+@dataclass
+class PlannerInput:
+    q: np.ndarray                      # (6,) measured joint angles
+    hands: list                        # per human: (3,) hand point, world frame
+    remaining: np.ndarray              # (G,) bool over the model's can order
+    goal_probs: list                   # per human: (G,) goal probabilities
+    true_goals: list | None = None     # per human: can index (oracle only)
+
+
+@dataclass
+class Decision:
+    action: int
+    kind: str                          # "move_to_goal" or "brake"
+    target: int                        # can index, -1 for brake
+    waypoints: np.ndarray              # (M, 6) joint positions
+    times: np.ndarray                  # (M,) seconds from now
+    planning_time_s: float = 0.0
+    stats: dict = field(default_factory=dict)
+
+
+class RoadmapLocator:
+    """Where a measured configuration lies on the roadmap: (u, v, s), and its neighbours.
+
+    The arm follows roadmap edges, so the measured joints are near a node or on an edge from
+    the last node; the last answer is the hint that makes tracking O(degree).
+    """
+
+    def __init__(self, nodes, indptr, indices, tolerance=0.05):
+        self.nodes = np.asarray(nodes)
+        self.indptr = np.asarray(indptr)
+        self.indices = np.asarray(indices)
+        self.tol = tolerance
+        self.last = None
+
+    def neighbors(self, i):
+        return self.indices[self.indptr[i]:self.indptr[i + 1]]
+
+    def locate(self, q):
+        q = np.asarray(q, dtype=np.float64)
+        candidates = []
+        if self.last is not None:
+            candidates.extend(self.last[:2])
+        d_all = np.linalg.norm(self.nodes - q, axis=1)
+        nearest = int(np.argmin(d_all))
+        candidates.append(nearest)
+        best = (d_all[nearest], nearest, nearest, 0.0)
+        for u in dict.fromkeys(int(c) for c in candidates):
+            qu = self.nodes[u]
+            nb = self.neighbors(u)
+            if nb.size == 0:
+                continue
+            dv = self.nodes[nb] - qu
+            ll = np.maximum(np.einsum("ij,ij->i", dv, dv), 1e-12)
+            s = np.clip((dv @ (q - qu)) / ll, 0.0, 1.0)
+            res = np.linalg.norm(qu + s[:, None] * dv - q, axis=1)
+            j = int(np.argmin(res))
+            if res[j] < best[0] - 1e-12:
+                best = (res[j], u, int(nb[j]), float(s[j]))
+        _, u, v, s = best
+        if s >= 1.0 - 1e-6:
+            u, s = v, 0.0
+        if s <= 1e-6:
+            v, s = u, 0.0
+        self.last = (u, v, s)
+        return u, v, s, float(best[0])
+
+
+class Planner:
+    """Common part: tracking the arm on the roadmap and turning actions into waypoints."""
+
+    name = "base"
+
+    def __init__(self, model: HrcModel, indptr, indices, lookahead_steps: int = 3):
+        self.model = model
+        self.locator = RoadmapLocator(model.rm.nodes, indptr, indices)
+        self.lookahead = lookahead_steps
+        self.off_roadmap = 0
+
+    def arm_state(self, q):
+        u, v, s, residual = self.locator.locate(q)
+        if residual > self.locator.tol:
+            self.off_roadmap += 1
+        return (u, v, s), residual
+
+    def waypoints(self, uvs, action, q_now):
+        """Joint positions after 1..lookahead control steps of `action` (arm only)."""
+        m = self.model
+        x = np.zeros((1, m.layout.width))
+        x[0, :3] = uvs
+        x[0, m.layout.cans] = 1.0
+        if m.n_humans:
+            for h in range(m.n_humans):
+                x[0, m.layout.hand(h)] = 1e3   # far away: humans play no part in the arm's path
+                x[0, m.layout.phase(h)] = 3
+        pts = []
+        for _ in range(self.lookahead):
+            x, _, _, _ = m.step(x, action, np.zeros(1))
+            x[0, m.layout.cans] = 1.0
+            pts.append(m.arm_config(x)[0])
+        pts = np.array(pts)
+        times = m.p.dt * np.arange(1, len(pts) + 1)
+        if np.allclose(pts, pts[0]) and np.linalg.norm(pts[0] - q_now) < 1e-9:
+            pts, times = q_now[None, :].copy(), np.array([m.p.dt])
+        return pts, times
+
+    def brake(self, q, t0, reason=""):
+        return Decision(self.model.brake_action, "brake", -1, np.asarray(q, float)[None, :].copy(),
+                        np.array([self.model.p.dt]), time.perf_counter() - t0, {"reason": reason})
+
+    def finish(self, action, uvs, q, t0, stats=None):
+        m = self.model
+        if action == m.brake_action:
+            d = self.brake(q, t0)
+            d.stats.update(stats or {})
+            return d
+        pts, times = self.waypoints(uvs, action, np.asarray(q, float))
+        return Decision(int(action), "move_to_goal", int(action), pts, times,
+                        time.perf_counter() - t0, stats or {})
+
+    def decide(self, inp: PlannerInput) -> Decision:
+        raise NotImplementedError
+
+
+class DespotPlanner(Planner):
+    """DESPOT over the HRC model from particles drawn from the goal belief.
+
+    With ``oracle=True`` the particles carry the human's true current goal instead: the
+    reference for what not knowing the goal costs.
+    """
+
+    def __init__(self, model, indptr, indices, config: DespotConfig | None = None,
+                 time_budget: float | None = 0.07, max_trials: int | None = None,
+                 num_particles: int = 500, seed: int = 0, oracle: bool = False, **kw):
+        super().__init__(model, indptr, indices, **kw)
+        self.name = "oracle" if oracle else "despot"
+        self.oracle = oracle
+        self.config = config or DespotConfig(num_scenarios=64, search_depth=40, pruning=0.0)
+        self.solver = Despot(model, self.config)
+        self.time_budget = time_budget
+        self.max_trials = max_trials
+        self.num_particles = num_particles
+        self.rng = np.random.default_rng(seed)
+
+    def decide(self, inp: PlannerInput) -> Decision:
+        t0 = time.perf_counter()
+        m = self.model
+        uvs, _ = self.arm_state(inp.q)
+        if not np.any(inp.remaining):
+            return self.brake(inp.q, t0, "no cans left")
+        probs = inp.goal_probs
+        if self.oracle:
+            probs = []
+            for h in range(m.n_humans):
+                p = np.zeros(m.n_cans)
+                g = inp.true_goals[h] if inp.true_goals else -1
+                if g is not None and 0 <= g < m.n_cans and inp.remaining[g]:
+                    p[g] = 1.0
+                probs.append(p)
+        particles = m.make_particles(self.rng, self.num_particles, uvs, inp.hands,
+                                     inp.remaining, probs)
+        res = self.solver.search(particles, self.rng, time_budget=self.time_budget,
+                                 max_trials=self.max_trials, start_time=t0)
+        st = res.stats
+        stats = {"trials": st.trials, "scenarios": self.config.num_scenarios,
+                 "tree_nodes": st.belief_nodes, "tree_depth": st.max_depth,
+                 "root_lower": st.root_lower, "root_upper": st.root_upper,
+                 "used_default": st.used_default}
+        return self.finish(res.action, uvs, inp.q, t0, stats)
+
+
+class GreedyPlanner(Planner):
+    """The rollout policy alone: nearest can along the roadmap, stop while a hand is near."""
+
+    name = "greedy"
+
+    def decide(self, inp: PlannerInput) -> Decision:
+        t0 = time.perf_counter()
+        uvs, _ = self.arm_state(inp.q)
+        if not np.any(inp.remaining):
+            return self.brake(inp.q, t0, "no cans left")
+        x = self.model.make_particles(np.random.default_rng(0), 1, uvs, inp.hands, inp.remaining,
+                                      [np.asarray(inp.remaining, float)] * self.model.n_humans)
+        return self.finish(int(self.model.default_action(x)[0]), uvs, inp.q, t0)
+
+
+class PredictThenActPlanner(Planner):
+    """The paper's demonstrated controller: predict, then act.
+
+    The human's predicted straight path from the hand to its most likely goal is an obstacle:
+    roadmap nodes whose arm comes within D_hum of that segment are removed, and the arm follows
+    the shortest remaining path to the nearest can the human is not going for, replanned every
+    step. It brakes when no such path exists.
+    """
+
+    name = "predict_then_act"
+
+    def __init__(self, model, indptr, indices, weights, **kw):
+        super().__init__(model, indptr, indices, **kw)
+        n = len(model.rm.nodes)
+        self.graph = csr_matrix((np.asarray(weights, float), np.asarray(indices), np.asarray(indptr)),
+                                shape=(n, n))
+        rm = model.rm
+        self.node_points_a, self.node_points_b = rm.cap_a, rm.cap_b
+
+    def _blocked_nodes(self, inp):
+        m, rm = self.model, self.model.rm
+        blocked = np.zeros(len(rm.nodes), dtype=bool)
+        predicted_goals = []
+        for h in range(m.n_humans):
+            probs = np.where(inp.remaining, inp.goal_probs[h], 0.0)
+            if probs.sum() <= 0:
+                predicted_goals.append(-1)
+                continue
+            g = int(np.argmax(probs))
+            predicted_goals.append(g)
+            hand, goal = np.asarray(inp.hands[h], float), rm.goal_points[g]
+            # Distance from every node's capsules to the predicted hand segment, sampled.
+            samples = hand[None, :] + np.linspace(0, 1, 8)[:, None] * (goal - hand)[None, :]
+            d = np.full(len(rm.nodes), np.inf)
+            for pnt in samples:
+                p = np.broadcast_to(pnt, (len(rm.nodes), 1, 3))
+                dd = (_point_segment_distance(p, rm.cap_a, rm.cap_b) - rm.cap_r[None, :]).min(axis=1)
+                d = np.minimum(d, dd)
+            blocked |= d - m.p.hand_radius < m.p.d_hum
+        return blocked, predicted_goals
+
+    def decide(self, inp: PlannerInput) -> Decision:
+        t0 = time.perf_counter()
+        m = self.model
+        uvs, _ = self.arm_state(inp.q)
+        if not np.any(inp.remaining):
+            return self.brake(inp.q, t0, "no cans left")
+        blocked, predicted = self._blocked_nodes(inp)
+        u = uvs[0] if uvs[2] < 0.5 else uvs[1]
+        blocked[u] = False
+        keep = ~blocked
+        g = self.graph
+        mask = keep[g.indices] & np.repeat(keep, np.diff(g.indptr))
+        pruned = csr_matrix((g.data * mask, g.indices, g.indptr), shape=g.shape)
+        pruned.eliminate_zeros()
+        dist, pred = dijkstra(pruned, indices=u, return_predecessors=True)
+        candidates = [c for c in range(m.n_cans)
+                      if inp.remaining[c] and c not in predicted and np.isfinite(dist[m.rm.goal_nodes[c]])]
+        if not candidates:
+            return self.brake(inp.q, t0, "no free path")
+        c = min(candidates, key=lambda c: dist[m.rm.goal_nodes[c]])
+        # Path u -> goal node of c; waypoints at the speed limit along it.
+        path = [int(m.rm.goal_nodes[c])]
+        while path[-1] != u:
+            path.append(int(pred[path[-1]]))
+        path = path[::-1]
+        pts, times = self._follow(np.asarray(inp.q, float), m.rm.nodes[path])
+        return Decision(int(c), "move_to_goal", int(c), pts, times, time.perf_counter() - t0,
+                        {"predicted_goals": predicted})
+
+    def _follow(self, q, path_nodes):
+        """Waypoints every dt along q -> path nodes, joints at most at their speed limit."""
+        m = self.model
+        pts = []
+        cur = q.copy()
+        queue = list(path_nodes)
+        for _ in range(self.lookahead):
+            budget = m.p.dt
+            while queue and budget > 1e-12:
+                seg = queue[0] - cur
+                t_seg = float(np.max(np.abs(seg) / m.rm.vmax))
+                if t_seg <= budget:
+                    cur = queue.pop(0).copy()
+                    budget -= t_seg
+                else:
+                    cur = cur + seg * (budget / t_seg)
+                    budget = 0.0
+            pts.append(cur.copy())
+        return np.array(pts), m.p.dt * np.arange(1, len(pts) + 1)
+
+
+def make_planner(algorithm: str, model: HrcModel, roadmap, **kw) -> Planner:
+    """Planner by name (one of ALGORITHMS) for a loaded hrc_prm Roadmap."""
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
+    args = (model, roadmap.indptr, roadmap.indices)
+    if algorithm == "greedy":
+        return GreedyPlanner(*args, lookahead_steps=kw.get("lookahead_steps", 3))
+    if algorithm == "predict_then_act":
+        return PredictThenActPlanner(*args, roadmap.weights, lookahead_steps=kw.get("lookahead_steps", 3))
+    return DespotPlanner(*args, oracle=(algorithm == "oracle"), **kw)
