@@ -2,7 +2,7 @@
 /**:
   ros__parameters:
     scenario: "default"          # hrc_prm scenario name or path (start, drop-off, cans)
-    human_ids: []                # hands to simulate; empty = every human of the scenario
+    human_ids: ""                # comma-separated hands to simulate; "" = every human
     seed: 0                      # episode seed; hand i uses a seed derived from it
     speed: 0.5                   # m/s along the straight reach
     noise: 0.01                  # m/sqrt(s), Gaussian (Wiener) noise on the hand

@@ -9,6 +9,8 @@
     markers_rate_hz: 10.0        # /markers
     diagnostics_rate_hz: 1.0     # /diagnostics (also published after a rejected input)
     grasp_approach_radius: 0.10  # m, arm contact with a can this close to the TCP is a grasp
+    hand_grasp_dwell: 0.1        # s a hand stays within D_g of a can, nearly still, to take it
+    hand_grasp_still: 0.02       # m, largest hand motion during that dwell
     stop_on_reject: true         # a rejected trajectory brings the arm to a stop
     log_throttle_s: 2.0          # s between repeated log lines of one kind
     summary_path: ""             # write the episode summary JSON here (done and on exit)

@@ -20,7 +20,7 @@ PACKAGE = "hrc_sim"
 @dataclass(frozen=True)
 class Param:
     name: str
-    type: type   # float, int, bool, str or list (of strings)
+    type: type   # float, int, bool or str
     description: str
 
 
@@ -66,22 +66,33 @@ def print_help(node: str, summary: str, spec: Sequence[Param], topics: str) -> N
 def declare(node, spec: Sequence[Param], defaults: dict[str, Any]) -> dict[str, Any]:
     """Declare every parameter with its yaml default; returns the values in effect."""
     from rcl_interfaces.msg import ParameterDescriptor
-    from rclpy.parameter import Parameter
 
     values = {}
     for p in spec:
         d = defaults[p.name]
-        desc = ParameterDescriptor(description=p.description)
-        if p.type is list:
-            node.declare_parameter(p.name, Parameter.Type.STRING_ARRAY, desc) if not d else \
-                node.declare_parameter(p.name, [str(x) for x in d], desc)
-            v = node.get_parameter(p.name).value
-            values[p.name] = list(v) if v else []
-        else:
-            node.declare_parameter(p.name, p.type(d), desc)
-            v = node.get_parameter(p.name).value
-            values[p.name] = p.type(v)
+        # dynamic typing: `-p speed:=2` (an int) must not kill a float parameter; coerced below
+        desc = ParameterDescriptor(description=p.description, dynamic_typing=True)
+        node.declare_parameter(p.name, p.type(d), desc)
+        v = node.get_parameter(p.name).value
+        try:
+            values[p.name] = _coerce(p.type, v)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"parameter {p.name}: expected {p.type.__name__}, got {v!r}") from err
     return values
+
+
+def _coerce(t: type, v: Any) -> Any:
+    if t is bool:
+        if isinstance(v, str):
+            if v.lower() in ("true", "1", "yes"):
+                return True
+            if v.lower() in ("false", "0", "no"):
+                return False
+            raise ValueError(v)
+        return bool(v)
+    if t is int and isinstance(v, float) and not v.is_integer():
+        raise ValueError(v)
+    return t(v)
 
 
 class Throttle:

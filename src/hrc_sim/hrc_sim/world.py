@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
@@ -70,6 +71,10 @@ class WorldParams:
     contact_margin: float = 0.0      # m: pybullet contact distance counted as contact
     grasp_approach_radius: float = 0.10  # m: a can this close to the TCP is being grasped
     stop_on_reject: bool = True      # a rejected trajectory brings the arm to a stop
+    # A hand takes a can only when it stays within D_g, nearly still, for this long: a hand
+    # sweeping over a can on its way to another one does not pick it up.
+    hand_grasp_dwell: float = 0.1    # s
+    hand_grasp_still: float = 0.02   # m: largest hand motion during the dwell
 
 
 class World:
@@ -99,6 +104,8 @@ class World:
                              for c in scenario.cans}
         self.human_ids = [h.id for h in scenario.humans]
         self.hands = {h.id: np.asarray(h.start, dtype=float).copy() for h in scenario.humans}
+        self._dwell_steps = max(1, int(round(self.params.hand_grasp_dwell / self.dt)))
+        self._hand_history = {h: deque(maxlen=self._dwell_steps) for h in self.hands}
         self._remaining = [c.id for c in sorted(scenario.cans, key=lambda c: _id_key(c.id))]
         self.total = len(self._remaining)
         self.taken: list[tuple[str, str]] = []
@@ -241,6 +248,8 @@ class World:
         self._sync_arm()
         q = self._tracker.q
         tcp = self.tcp_position()
+        for hid, hp in self.hands.items():
+            self._hand_history[hid].append(hp.copy())
         # Grasps: the closest agent within D_g of a remaining can takes it.
         for cid in list(self._remaining):
             g = self.grasp_points[cid]
@@ -250,7 +259,7 @@ class World:
                 best, who = d_robot, ROBOT
             for hid, hp in self.hands.items():
                 d = float(np.linalg.norm(hp - g))
-                if d <= best and (who is None or d < best):
+                if d <= best and (who is None or d < best) and self._hand_settled(hid, g):
                     best, who = d, hid
             if who is not None:
                 self._take(cid, who)
@@ -269,6 +278,15 @@ class World:
         while self._tracker.active and self.elapsed < t_end:
             self.step()
         self.step()
+
+    def _hand_settled(self, hid: str, g: np.ndarray) -> bool:
+        """The hand stayed within D_g of g, nearly still, for the whole dwell window."""
+        hist = self._hand_history[hid]
+        if len(hist) < self._dwell_steps:
+            return False
+        pts = np.asarray(hist)
+        return bool(np.all(np.linalg.norm(pts - g, axis=1) <= self.d_g)
+                    and np.all(np.linalg.norm(pts - pts[-1], axis=1) <= self.params.hand_grasp_still))
 
     def _take(self, can_id: str, agent: str) -> None:
         self._remaining.remove(can_id)

@@ -26,6 +26,9 @@ SPEC = [
     Param("diagnostics_rate_hz", float, "/diagnostics rate (also sent after a rejected input)"),
     Param("grasp_approach_radius", float,
           "m; arm contact with a can whose grasp point is this close to the TCP is a grasp"),
+    Param("hand_grasp_dwell", float,
+          "s a hand must stay within D_g of a can, nearly still, to take it"),
+    Param("hand_grasp_still", float, "m, largest hand motion allowed during that dwell"),
     Param("stop_on_reject", bool, "stop the arm when a trajectory is rejected"),
     Param("log_throttle_s", float, "s between repeated log lines of one kind"),
     Param("summary_path", str, "write the episode summary JSON here (on done and on exit)"),
@@ -68,6 +71,7 @@ def make_node():
             self.scenario = load_scenario(p["scenario"])
             self.world = World(self.scenario, params=WorldParams(
                 dt=p["dt"], grasp_approach_radius=p["grasp_approach_radius"],
+                hand_grasp_dwell=p["hand_grasp_dwell"], hand_grasp_still=p["hand_grasp_still"],
                 stop_on_reject=p["stop_on_reject"]))
             self.throttle = Throttle(p["log_throttle_s"])
             self.pub_joints = self.create_publisher(JointState, "/joint_states", qos_reliable(10))
@@ -87,7 +91,7 @@ def make_node():
             self.accepted_trajectories = 0
             self.hand_messages = 0
             self.overruns = 0
-            self._t0 = time.monotonic()
+            self._t0 = None
             self._steps_base = 0
             self._done_logged = False
             self._last = {"status": 0.0, "markers": 0.0, "diag": 0.0}
@@ -147,6 +151,8 @@ def make_node():
         # -- the loop --------------------------------------------------------------------
         def tick(self):
             w = self.world
+            if self._t0 is None:  # the clock starts at the first tick, not at construction
+                self._t0 = time.monotonic()
             due = int((time.monotonic() - self._t0) / w.dt) + self._steps_base - w.steps
             if due > self.p["max_catchup_steps"]:
                 self.overruns += 1

@@ -11,7 +11,7 @@ from hrc_sim.human import HumanParams
 from hrc_sim.trajectory import TrajectoryError
 from hrc_sim.world import CONTACT, REJECTED_INPUT, SEPARATION_VIOLATION, World
 
-FAST = HumanParams(speed=1.5, noise=0.01, linger=0.1, drop_pause=0.05)
+FAST = HumanParams(speed=1.5, noise=0.01, linger=0.2, drop_pause=0.05)
 
 
 @pytest.fixture(scope="module")
@@ -151,6 +151,21 @@ def test_motion_into_the_hand_is_a_separation_violation_then_a_contact(world):
     assert kinds.index(SEPARATION_VIOLATION) < kinds.index(CONTACT)
     assert world.min_separation <= 0.0
     assert world.counts["separation_violation"] == 1, "one event per violation, not per step"
+
+
+def test_a_hand_takes_a_can_only_when_it_rests_there(scenario, world):
+    g = can_grasp_point(scenario.can("can_4"))
+    # sweep straight over the can at 0.5 m/s, passing 1 cm above its grasp point
+    for x in np.arange(g[0] + 0.3, g[0] - 0.3, -0.005):
+        world.set_hand("human", (x, g[1], g[2] + 0.01))
+        world.step()
+    assert "can_4" in world.remaining
+    for _ in range(int(0.1 / world.dt) - 1):
+        world.set_hand("human", g + [0.0, 0.0, 0.01])
+        world.step()
+    assert "can_4" in world.remaining, "not before the dwell time"
+    world.step()
+    assert ("can_4", "human") in world.taken
 
 
 def test_standing_arm_near_a_hand_is_not_a_violation(world):

@@ -1,0 +1,164 @@
+"""The `human` node: simulated hands (hrc_sim.human) on a timer, following /scene.
+
+Publishes /<human_id>/hand (geometry_msgs/PointStamped, frame world) and
+/<human_id>/true_goal (hrc_msgs/HumanGoal, evaluation only) for every simulated human.
+The cans still on the table come from /scene (what the world says), the geometry (start,
+drop-off, grasp points) from the scenario, so human and world agree on every distance.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from hrc_sim.node_util import (Param, Throttle, declare, help_requested, load_defaults,
+                               print_help, spin_node)
+
+NODE = "human"
+SPEC = [
+    Param("scenario", str, "hrc_prm scenario name or YAML path (start, drop-off, cans)"),
+    Param("human_ids", str, "comma-separated hands to simulate; empty = every human of the scenario"),
+    Param("seed", int, "episode seed; hand i uses a seed derived from (seed, i)"),
+    Param("speed", float, "m/s along the straight reach and carry"),
+    Param("noise", float, "m/sqrt(s), standard deviation of the hand's Gaussian (Wiener) noise"),
+    Param("linger", float, "s held at a can to grasp it"),
+    Param("drop_pause", float, "s held at the drop-off before the next reach"),
+    Param("start_delay", float, "s after the first /scene before the first reach"),
+    Param("erratic_switch_prob", float, "probability that a reach switches goal half-way"),
+    Param("rate_hz", float, "hand points per second; each step is 1/rate_hz simulated s"),
+    Param("max_catchup_steps", int, "most steps run in one tick when the timer lags wall time"),
+    Param("log_throttle_s", float, "s between repeated log lines of one kind"),
+]
+TOPICS = """
+publishes: /<human_id>/hand (geometry_msgs/PointStamped, frame world, reliable, depth 10)
+           /<human_id>/true_goal (hrc_msgs/HumanGoal, reliable + transient local, depth 1)
+           /diagnostics (diagnostic_msgs/DiagnosticArray, 1 Hz)
+subscribes: /scene (hrc_msgs/Scene, reliable + transient local, depth 1)
+"""
+
+
+def make_node():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from geometry_msgs.msg import PointStamped
+    from hrc_msgs.msg import HumanGoal, Scene
+    from rclpy.node import Node
+
+    from hrc_prm.scenario import load_scenario
+    from hrc_sim.human import HumanParams, humans_for_scenario
+    from hrc_sim.node_util import diag_values, qos_reliable
+
+    class HumanNode(Node):
+        def __init__(self):
+            super().__init__(NODE)
+            self.p = p = declare(self, SPEC, load_defaults(NODE, SPEC))
+            self.scenario = load_scenario(p["scenario"])
+            params = HumanParams(speed=p["speed"], noise=p["noise"], linger=p["linger"],
+                                 drop_pause=p["drop_pause"], start_delay=p["start_delay"],
+                                 erratic_switch_prob=p["erratic_switch_prob"],
+                                 grasp_distance=float(self.scenario.distances.d_g))
+            self.crowd = humans_for_scenario(self.scenario, params, seed=p["seed"],
+                                             human_ids=[h.strip() for h in p["human_ids"].split(",") if h.strip()] or None)
+            self.dt = 1.0 / p["rate_hz"]
+            self.throttle = Throttle(p["log_throttle_s"])
+            self.pub_hand = {m.human_id: self.create_publisher(
+                PointStamped, f"/{m.human_id}/hand", qos_reliable(10)) for m in self.crowd}
+            self.pub_goal = {m.human_id: self.create_publisher(
+                HumanGoal, f"/{m.human_id}/true_goal", qos_reliable(1, latched=True))
+                for m in self.crowd}
+            self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos_reliable(10))
+            self.create_subscription(Scene, "/scene", self.on_scene, qos_reliable(1, latched=True))
+            self.remaining: list[str] | None = None  # None until the first /scene
+            self.counters = {"scenes": 0, "rejected.scene.unknown_id": 0,
+                             "rejected.scene.scenario": 0, "timer_overruns": 0}
+            self._last_goal = {}
+            self._t0 = None
+            self._steps = 0
+            self._last_diag = 0.0
+            self.timer = self.create_timer(self.dt, self.tick)
+            self.get_logger().info(
+                f"human: {[m.human_id for m in self.crowd]} in scenario {self.scenario.name!r}, "
+                f"speed {params.speed} m/s, noise {params.noise} m/sqrt(s), seed {p['seed']}; "
+                f"waiting for /scene")
+
+        def on_scene(self, msg):
+            ids = [o.id for o in msg.objects]
+            known = set(self.scenario.can_ids)
+            unknown = [i for i in ids if i not in known]
+            if unknown:
+                self.counters["rejected.scene.unknown_id"] += 1
+                self.throttle("scene.unknown", self.get_logger().warning,
+                              f"/scene names cans {unknown} that scenario "
+                              f"{self.scenario.name!r} does not have: ignored")
+            if msg.scenario and msg.scenario != self.scenario.name:
+                self.counters["rejected.scene.scenario"] += 1
+                self.throttle("scene.name", self.get_logger().warning,
+                              f"/scene is scenario {msg.scenario!r}, this node simulates "
+                              f"{self.scenario.name!r}")
+            self.counters["scenes"] += 1
+            first = self.remaining is None
+            self.remaining = [i for i in ids if i in known]
+            if first:
+                self._t0 = time.monotonic()
+                self.get_logger().info(f"first /scene: {len(self.remaining)} cans; starting")
+
+        def tick(self):
+            if self.remaining is not None:
+                due = int((time.monotonic() - self._t0) / self.dt) - self._steps
+                if due > self.p["max_catchup_steps"]:
+                    self.counters["timer_overruns"] += 1
+                    self._t0 += (due - self.p["max_catchup_steps"]) * self.dt
+                    due = self.p["max_catchup_steps"]
+                for _ in range(max(due, 0)):
+                    self.crowd.step(self.dt, self.remaining)
+                    self._steps += 1
+            stamp = self.get_clock().now().to_msg()
+            for m in self.crowd:
+                msg = PointStamped()
+                msg.header.stamp = stamp
+                msg.header.frame_id = "world"
+                msg.point.x, msg.point.y, msg.point.z = (float(v) for v in m.position)
+                self.pub_hand[m.human_id].publish(msg)
+                goal = (m.goal_id or m.carrying, m.phase)
+                if self._last_goal.get(m.human_id) != goal:
+                    self._last_goal[m.human_id] = goal
+                    g = HumanGoal()
+                    g.header.stamp = stamp
+                    g.header.frame_id = "world"
+                    g.human_id = m.human_id
+                    g.goal_id = goal[0]
+                    g.phase = int(m.phase)
+                    self.pub_goal[m.human_id].publish(g)
+            now = time.monotonic()
+            if now - self._last_diag >= 1.0:
+                self._last_diag = now
+                st = DiagnosticStatus()
+                st.name = "hrc_sim/human"
+                bad = self.counters["rejected.scene.unknown_id"] + self.counters["rejected.scene.scenario"]
+                st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+                st.message = f"{bad} rejected inputs" if bad else "ok"
+                vals = dict(self.counters)
+                vals["rejected_total"] = bad
+                for m in self.crowd:
+                    vals[f"{m.human_id}.phase"] = m.phase_name
+                    vals[f"{m.human_id}.collected"] = len(m.collected)
+                st.values = diag_values(vals)
+                d = DiagnosticArray()
+                d.header.stamp = stamp
+                d.status = [st]
+                self.pub_diag.publish(d)
+
+        def shutdown(self):
+            pass
+
+    return HumanNode()
+
+
+def main(argv=None):
+    argv = list(sys.argv if argv is None else argv)
+    if help_requested(argv):
+        print_help(NODE, __doc__.split("\n\n")[0], SPEC, TOPICS)
+        return 0
+    return spin_node(make_node, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
