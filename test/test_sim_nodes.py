@@ -1,0 +1,170 @@
+"""hrc_sim's world and human nodes as real processes over DDS (isolated domain per test)."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from hrc_msgs.msg import HumanGoal, SafetyEvent, Scene, TaskStatus
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from harness import reliable
+
+from hrc_prm.robot import JOINT_NAMES, RobotModel
+from hrc_prm.scenario import load_scenario
+
+FAST_HUMAN = ["-p", "speed:=2.0", "-p", "linger:=0.2", "-p", "drop_pause:=0.05",
+              "-p", "start_delay:=0.0", "-p", "seed:=3"]
+
+
+def start_world(g, *params):
+    g.start("world", [g.exe("hrc_sim", "world"), "--ros-args", "-p", "scenario:=default",
+                      *params])
+    g.wait_for_topic("/joint_states", timeout=30)
+    g.wait_for_subscriber("/arm_controller/joint_trajectory", timeout=30)
+
+
+def trajectory(names, points):
+    msg = JointTrajectory()
+    msg.joint_names = list(names)
+    for q, t in points:
+        pt = JointTrajectoryPoint()
+        pt.positions = [float(x) for x in q]
+        pt.time_from_start = Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
+        msg.points.append(pt)
+    return msg
+
+
+def diag_values(msgs, name="hrc_sim/world"):
+    for m in reversed(msgs):
+        for st in m.status:
+            if st.name == name:
+                return {kv.key: kv.value for kv in st.values}
+    return {}
+
+
+def test_world_and_human_clear_the_default_table(ros_graph):
+    g = ros_graph
+    status = g.collect("/task_status", TaskStatus, qos=reliable(10, transient_local=True))
+    goals = g.collect("/human/true_goal", HumanGoal, qos=reliable(50, transient_local=True))
+    joints = g.collect("/joint_states", JointState, qos=reliable(10))
+    scene = g.collect("/scene", Scene, qos=reliable(1, transient_local=True))
+    start_world(g)
+    g.start("human", [g.exe("hrc_sim", "human"), "--ros-args", "-p", "scenario:=default",
+                      *FAST_HUMAN])
+    msgs = status.wait_for(lambda ms: any(m.done for m in ms), timeout=60)
+    final = next(m for m in msgs if m.done)
+    assert final.total == 6 and not final.remaining_ids
+    assert sorted(final.taken_ids) == [f"can_{i}" for i in range(6)]
+    assert set(final.taken_by) == {"human"}
+    # the latched scene ends empty; the human said what it went for
+    scene.wait_for(lambda ms: ms and not ms[-1].objects, timeout=5)
+    assert {m.goal_id for m in goals.messages} >= set(final.taken_ids)
+    home = RobotModel().home
+    assert all(np.allclose(m.position, home, atol=1e-9) for m in joints.messages), \
+        "the idle arm holds its home pose"
+
+
+def test_trajectory_moves_the_arm_within_the_speed_limit(ros_graph):
+    g = ros_graph
+    joints = g.collect("/joint_states", JointState, qos=reliable(1000))
+    start_world(g)
+    robot = RobotModel()
+    target = robot.home + np.array([0.6, 0.25, -0.3, 0.4, 0.3, -0.5])
+    assert robot.within_limits(target)
+    pub = g.publisher("/arm_controller/joint_trajectory", JointTrajectory)
+    joints.wait_for(count=5, timeout=10)
+    pub.publish(trajectory(JOINT_NAMES, [(target, 0.4)]))  # faster than the limits allow
+    msgs = joints.wait_for(
+        lambda ms: ms and np.allclose(ms[-1].position, target, atol=1e-3), timeout=15)
+    q = np.array([m.position for m in msgs])
+    v = np.array([m.velocity for m in msgs])
+    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
+    limit = robot.velocity_limits
+    assert np.all(np.abs(v) <= limit + 1e-9)
+    # positions against wall time: never faster than the limit (one step of timer slack)
+    dq = np.abs(np.diff(q, axis=0))
+    dt = np.diff(t)[:, None] + 0.011
+    assert np.all(dq <= limit * dt + 1e-9)
+    assert np.abs(v).max() > 0.5 * limit.max(), "the motion used the available speed"
+    assert np.allclose(q[-1], target, atol=1e-3)
+
+
+def test_motion_into_the_hand_path_is_a_safety_event(ros_graph):
+    g = ros_graph
+    events = g.collect("/safety/events", SafetyEvent, qos=reliable(100))
+    start_world(g)
+    robot = RobotModel.for_scenario(load_scenario("default"))
+    target = robot.home + np.array([0.0, 0.6, -0.6, 0.0, 0.0, 0.0])
+    hand = g.publisher("/human/hand", PointStamped)
+    g.wait_for_subscriber("/human/hand", timeout=10)
+    p = robot.fk_ee(target)
+    msg = PointStamped()
+    msg.header.frame_id = "world"
+    msg.point.x, msg.point.y, msg.point.z = (float(x) for x in p)
+    for _ in range(5):
+        hand.publish(msg)
+        time.sleep(0.02)
+    g.publisher("/arm_controller/joint_trajectory", JointTrajectory).publish(
+        trajectory(JOINT_NAMES, [(target, 1.0)]))
+    got = events.wait_for(lambda ms: any(m.kind == SafetyEvent.SEPARATION_VIOLATION for m in ms)
+                          and any(m.kind == SafetyEvent.CONTACT for m in ms), timeout=15)
+    viol = next(m for m in got if m.kind == SafetyEvent.SEPARATION_VIOLATION)
+    assert viol.agent_b == "human" and viol.distance < 0.20
+
+
+def test_each_bad_input_is_rejected_and_counted_while_the_world_runs(ros_graph):
+    g = ros_graph
+    joints = g.collect("/joint_states", JointState, qos=reliable(10))
+    diag = g.collect("/diagnostics", DiagnosticArray, qos=reliable(50))
+    events = g.collect("/safety/events", SafetyEvent, qos=reliable(100))
+    start_world(g)
+    robot = RobotModel()
+    home = list(robot.home)
+    names = list(JOINT_NAMES)
+    beyond = list(home)
+    beyond[2] = float(robot.joint_upper[2]) + 0.5
+    bad = {
+        "unknown joint": trajectory(names[:5] + ["gripper_joint"], [(home, 1.0)]),
+        "missing joint": trajectory(names[:5], [(home[:5], 1.0)]),
+        "NaN": trajectory(names, [([math.nan] + home[1:], 1.0)]),
+        "inf": trajectory(names, [(home[:5] + [math.inf], 1.0)]),
+        "outside limits": trajectory(names, [(beyond, 1.0)]),
+        "empty": trajectory(names, []),
+    }
+    pub = g.publisher("/arm_controller/joint_trajectory", JointTrajectory)
+    for msg in bad.values():
+        pub.publish(msg)
+    hand = g.publisher("/human/hand", PointStamped)
+    g.wait_for_subscriber("/human/hand", timeout=10)
+    nan_hand = PointStamped()
+    nan_hand.header.frame_id = "world"
+    nan_hand.point.x = math.nan
+    hand.publish(nan_hand)
+    expected = len(bad) + 1
+    diag.wait_for(lambda ms: int(diag_values(ms).get("rejected_total", 0)) >= expected,
+                  timeout=15)
+    vals = diag_values(diag.messages)
+    assert int(vals["rejected_total"]) == expected
+    assert int(vals["rejected.trajectory.joint_names"]) == 2
+    assert int(vals["rejected.trajectory.points"]) == 1
+    assert int(vals["rejected.hand.point"]) == 1
+    assert int(vals["accepted_trajectories"]) == 0
+    assert sum(m.kind == SafetyEvent.REJECTED_INPUT for m in events.messages) == expected
+    # still running, and the arm never moved
+    joints.clear()
+    later = joints.wait_for(count=20, timeout=10)
+    assert all(np.allclose(m.position, home, atol=1e-12) for m in later)
+    assert all(p.alive() for p in g.processes)
+
+
+def test_world_help_runs_without_ros(ros_graph):
+    import subprocess
+    out = subprocess.run([ros_graph.exe("hrc_sim", "world"), "--help"], capture_output=True,
+                         text=True, timeout=30)
+    assert out.returncode == 0 and "scenario" in out.stdout and "/joint_states" in out.stdout
