@@ -33,7 +33,6 @@ Rules for what a real table brings (each documented in the README):
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, replace
 from typing import Iterable, Mapping, Sequence
 
@@ -41,7 +40,7 @@ import numpy as np
 
 # Fitted by maximum likelihood on simulated reaches (`calibrate_belief`, see the README); the
 # node's default in config/belief_tracker.yaml is the same number (a test checks it).
-DEFAULT_BETA = 8.0
+DEFAULT_BETA = 4700.0
 
 RESET_REASONS = ("start", "grasp", "target_removed", "rest", "turn", "gap", "manual")
 
@@ -51,17 +50,16 @@ class InferenceParams:
     """Tuning of the estimator and of its reset rules (SI units)."""
 
     beta: float = DEFAULT_BETA          # rationality, 1/m: how sharp the belief is
-    window_s: float = 0.3               # velocity window for the rest / turn-around tests
-    rest_speed: float = 0.15            # m/s: windowed speed below this is rest
-    rest_time_s: float = 0.2            # rest at least this long => new reach (at the rest point)
+    rest_speed: float = 0.15            # m/s: a step slower than this is "still"
+    rest_time_s: float = 0.1            # still this long => new reach (at the rest point)
     turn_cos: float = 0.0               # cos(velocity, reach direction) below this => turned around
     min_reach_m: float = 0.05           # the turn test needs a reach at least this long
-    grasp_radius_m: float = 0.08        # a removed goal this close to the hand was grasped by it
+    grasp_radius_m: float = 0.15        # a removed goal this close to the last point was grasped
     stale_timeout_s: float = 0.5        # silence longer than this: stale (decay) / new reach
     decay_tau_s: float = 1.0            # time constant of the decay toward the prior
 
     def __post_init__(self):
-        for name in ("beta", "window_s", "rest_speed", "rest_time_s", "min_reach_m",
+        for name in ("beta", "rest_speed", "rest_time_s", "min_reach_m",
                      "grasp_radius_m", "stale_timeout_s", "decay_tau_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -105,7 +103,6 @@ class GoalInference:
         self.path_length = 0.0            # travelled length of the current reach (the paper's sum)
         self.last_reset_reason = ""
         self.reset_counts = {r: 0 for r in RESET_REASONS}
-        self._window: deque = deque()     # (t, x, y, z) over the last window_s
         self._rest_since: float | None = None
         self._rest_restarted = False
         if prior:
@@ -185,11 +182,7 @@ class GoalInference:
         self._d0 = self._dist(self.p0) if p is not None else np.zeros(len(self.goal_ids))
         self._excess = np.zeros(len(self.goal_ids))
         self._probs = _log_normalise(self._log_prior.copy())
-        if reason != "rest":          # a rest restart keeps the window and the rest state
-            self._window.clear()
-            if p is not None:
-                self._window.append((t, float(p[0]), float(p[1]), float(p[2])))
-            self._rest_since, self._rest_restarted = None, False
+        self._rest_since, self._rest_restarted = None, False
 
     def reset(self, reason: str = "manual") -> None:
         """Start a new reach at the last point (e.g. on an external event)."""
@@ -218,66 +211,49 @@ class GoalInference:
             self.t_last, self.p_last = t, pt
             self._start_reach(t, pt, "gap")
             return self._probs
-        lx, ly, lz = self.p_last
-        self.path_length += math.sqrt((x - lx) ** 2 + (y - ly) ** 2 + (z - lz) ** 2)
+        qx, qy, qz = self.p_last.tolist()
+        self.path_length += math.sqrt((x - qx) ** 2 + (y - qy) ** 2 + (z - qz) ** 2)
         self.t_last, self.p_last = t, pt
         self.points_in_reach += 1
-        win = self._window
-        win.append((t, x, y, z))
-        while len(win) > 2 and t - win[1][0] >= prm.window_s:
-            win.popleft()
-        reason = self._motion_reset(t, x, y, z)
-        if reason is not None:
+        if self._motion_reset(t, x, y, z, t_prev, qx, qy, qz) is not None:
             return self._probs
         self._excess = self._dist(pt) - self._d0
         self._probs = _log_normalise(self._log_prior - prm.beta * self._excess)
         return self._probs
 
-    def _motion_reset(self, t: float, x: float, y: float, z: float) -> str | None:
-        """Rest and turn-around rules on the velocity over the window; resets p_0 if one fires."""
+    def _motion_reset(self, t: float, x: float, y: float, z: float, t_prev: float,
+                      qx: float, qy: float, qz: float) -> str | None:
+        """Rest and turn-around rules on the latest step (q -> p); resets p_0 if one fires.
+
+        Both act on one step so they react at once: a step at reaching speed (~5 cm at 10 Hz)
+        is much longer than the hand's per-step noise.
+        """
         prm = self.params
-        win = self._window
-        t_old, ox, oy, oz = win[0]
-        span = t - t_old
-        if span < 0.5 * prm.window_s:
-            return None
-        vx, vy, vz = x - ox, y - oy, z - oz
-        step = math.sqrt(vx * vx + vy * vy + vz * vz)
-        if step < prm.rest_speed * span:
-            # At rest: once it has lasted rest_time_s the hand is going nowhere, so the next
-            # motion is a new reach; restart now (belief back to the prior) at the rest point.
+        sx, sy, sz = x - qx, y - qy, z - qz
+        slen = math.sqrt(sx * sx + sy * sy + sz * sz)
+        if slen < prm.rest_speed * (t - t_prev):
+            # Still. Once still for rest_time_s the hand is going nowhere: restart the reach
+            # here (belief back to the prior), once per rest.
             if self._rest_since is None:
-                self._rest_since, self._rest_restarted = t_old, False
-            if not self._rest_restarted and t - self._rest_since >= prm.rest_time_s:
+                self._rest_since, self._rest_restarted = t_prev, False
+            if not self._rest_restarted and t - self._rest_since >= prm.rest_time_s - 1e-9:
+                rest_since = self._rest_since
                 self._start_reach(t, np.array((x, y, z)), "rest")
-                self._rest_restarted = True
+                self._rest_since, self._rest_restarted = rest_since, True
                 return "rest"
             return None
         self._rest_since, self._rest_restarted = None, False
         px, py, pz = self.p0
-        dx, dy, dz = ox - px, oy - py, oz - pz
+        dx, dy, dz = qx - px, qy - py, qz - pz
         reach = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if reach >= prm.min_reach_m and (dx * vx + dy * vy + dz * vz) < prm.turn_cos * reach * step:
-            # The turning point: the window's point farthest from the old p_0.
-            far = max(range(len(win) - 1),
-                      key=lambda i: (win[i][1] - px) ** 2 + (win[i][2] - py) ** 2
-                      + (win[i][3] - pz) ** 2)
-            self._restart_from_window(far, "turn")
+        if reach >= prm.min_reach_m and (dx * sx + dy * sy + dz * sz) < prm.turn_cos * reach * slen:
+            # Turned around: the previous point is the turning point and the new p_0.
+            self._start_reach(t_prev, np.array((qx, qy, qz)), "turn")
+            self.points_in_reach = 2
+            self.path_length = slen
+            self._recompute()
             return "turn"
         return None
-
-    def _restart_from_window(self, index: int, reason: str) -> None:
-        """New reach whose p_0 is the window's point `index`; later window points are replayed."""
-        win = list(self._window)
-        t0, x0, y0, z0 = win[index]
-        t_last, p_last = self.t_last, self.p_last
-        self._start_reach(t0, np.array((x0, y0, z0)), reason)
-        self.points_in_reach = len(win) - index
-        for (ta, xa, ya, za), (tb, xb, yb, zb) in zip(win[index:], win[index + 1:]):
-            self.path_length += math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2 + (zb - za) ** 2)
-            self._window.append((tb, xb, yb, zb))
-        self.t_last, self.p_last = t_last, p_last
-        self._recompute()
 
     # -- reading the belief ------------------------------------------------------------------
     @property

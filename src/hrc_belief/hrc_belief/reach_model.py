@@ -1,7 +1,7 @@
 """The simulated human's hand, written down for tests, calibration and evaluation.
 
 The same motion model as hrc_sim's human core (and the paper's): pick a random remaining can,
-move the hand straight toward it at a set speed with Gaussian noise on every step, linger to
+move the hand straight toward it at a set speed with Gaussian (Wiener) noise, linger to
 grasp (the can leaves the table when the hand arrives), carry it to the drop-off point,
 linger, pick the next. Scenarios are plain arrays (goal ids and positions, start and drop-off
 points), so hrc_belief needs no other package at run time. `builtin_layout` gives tables
@@ -20,13 +20,15 @@ PHASE_NAMES = {REACH: "reach", GRASP: "grasp", CARRY: "carry", IDLE: "idle"}
 
 @dataclass(frozen=True)
 class HandModel:
-    """Hand motion parameters (SI)."""
+    """Hand motion parameters (SI), with hrc_sim.human.HumanParams' meanings and defaults."""
 
     speed: float = 0.5            # m/s along the straight line
-    noise: float = 0.01           # std of the Gaussian position noise per step and axis, m
+    noise: float = 0.01           # Gaussian noise, m/sqrt(s) per axis (per step: noise*sqrt(dt))
     dt: float = 0.1               # s between hand points (the hand topic's rate)
-    grasp_time_s: float = 0.5     # linger at the can
-    drop_time_s: float = 0.3      # linger at the drop-off
+    linger: float = 0.4           # s held at the can to grasp it
+    drop_pause: float = 0.2       # s held at the drop-off
+    grasp_distance: float = 0.05  # m: arrival at a can (the scenario's D_g); the can goes
+    dropoff_tolerance: float = 0.02
 
 
 @dataclass
@@ -42,21 +44,22 @@ class Layout:
 
 
 def builtin_layout(name: str = "default") -> Layout:
-    """Stand-in tables: cans on a 0.8 x 1.2 m table in front of the robot, human across it."""
+    """Stand-in tables shaped like hrc_prm's: robot at the origin, cans on a table in front
+    of it (+x), the human across the table. Goals are the cans' top centres (grasp points)."""
     counts = {"default": (2, 3), "cans12": (3, 4), "cans24": (4, 6), "two_humans": (2, 3)}
     if name not in counts:
         raise ValueError(f"unknown layout {name!r}; choose from {sorted(counts)}")
     rows, cols = counts[name]
-    xs = np.linspace(0.45, 0.85, rows)
-    ys = np.linspace(-0.45, 0.45, cols)
-    goals = np.array([(x, y, 0.80) for x in xs for y in ys])
+    xs = np.linspace(0.40, 0.70, rows)
+    ys = np.linspace(-0.40, 0.40, cols)
+    goals = np.array([(x, y, 0.72 + 0.12) for x in xs for y in ys])
     ids = [f"can_{i}" for i in range(len(goals))]
     if name == "two_humans":
-        starts = np.array([[1.35, -0.35, 1.0], [1.35, 0.35, 1.0]])
-        dropoffs = np.array([[1.30, -0.75, 0.95], [1.30, 0.75, 0.95]])
+        starts = np.array([[1.20, -0.35, 0.95], [1.20, 0.35, 0.95]])
+        dropoffs = np.array([[1.15, -0.70, 0.90], [1.15, 0.70, 0.90]])
     else:
-        starts = np.array([[1.35, 0.0, 1.0]])
-        dropoffs = np.array([[1.30, -0.70, 0.95]])
+        starts = np.array([[1.20, 0.0, 0.95]])
+        dropoffs = np.array([[1.15, -0.60, 0.90]])
     return Layout(name, ids, goals, starts, dropoffs)
 
 
@@ -76,52 +79,62 @@ class Episode:
 def simulate_episode(goal_ids: Sequence[str], goals: np.ndarray, start: Sequence[float],
                      dropoff: Sequence[float], model: HandModel = HandModel(),
                      rng: np.random.Generator | int = 0, max_cans: int | None = None) -> Episode:
-    """One seeded episode: the hand takes cans in random order until none (or max_cans) is left."""
+    """One seeded episode: the hand takes cans in random order until none (or max_cans) is left.
+
+    Each emitted step is the state after advancing dt: the hand point, the phase and the true
+    goal (the can reached for, grasped or carried; None when idle), and the cans still on the
+    table (a can leaves when the hand comes within grasp_distance of it, as the world does).
+    """
     rng = np.random.default_rng(rng)
-    goals = np.asarray(goals, dtype=float)
+    goals = np.asarray(goals, dtype=float).reshape(-1, 3)
     ids = [str(g) for g in goal_ids]
-    remaining = list(ids)
     pos = dict(zip(ids, goals))
+    remaining = list(ids)
     p = np.asarray(start, dtype=float).copy()
     drop = np.asarray(dropoff, dtype=float)
-    step = model.speed * model.dt
-    ts, hands, phases, truth, rem = [], [], [], [], []
-    t = 0.0
+    m = model
+    out_t, out_p, out_phase, out_goal, out_rem = [], [], [], [], []
+    k = 0
 
     def emit(phase, goal):
-        nonlocal t
-        ts.append(t)
-        hands.append(p.copy())
-        phases.append(phase)
-        truth.append(goal)
-        rem.append(tuple(remaining))
-        t = round(t + model.dt, 9)
+        nonlocal k
+        out_t.append(round(k * m.dt, 9))
+        k += 1
+        out_p.append(p.copy())
+        out_phase.append(phase)
+        out_goal.append(goal)
+        out_rem.append(tuple(remaining))
 
-    def move_to(target, phase, goal):
+    def move(target, tolerance):
+        """One step straight at `target` (aiming just inside the tolerance) plus noise."""
         nonlocal p
-        while True:
-            d = target - p
-            dist = float(np.linalg.norm(d))
-            if dist <= step:
-                p = target + rng.normal(0.0, model.noise, 3)
-                return
-            p = p + d * (step / dist) + rng.normal(0.0, model.noise, 3)
+        d = target - p
+        dist = float(np.linalg.norm(d))
+        travel = min(max(dist - 0.5 * tolerance, 0.0), m.speed * m.dt)
+        if travel > 0.0:
+            p = p + d / dist * travel + rng.normal(0.0, m.noise * np.sqrt(travel / m.speed), 3)
+        return float(np.linalg.norm(target - p)) <= tolerance
+
+    def hold(duration, phase, goal):
+        for _ in range(int(round(duration / m.dt))):
             emit(phase, goal)
 
-    def linger(duration, phase, goal):
-        nonlocal p
-        for _ in range(int(round(duration / model.dt))):
-            emit(phase, goal)
-            p = p + rng.normal(0.0, model.noise, 3) * 0.3
-
-    emit(IDLE, None)
+    emit(IDLE, None)                  # the hand at its start point, before it sets off
     taken = 0
     while remaining and (max_cans is None or taken < max_cans):
         goal = remaining[int(rng.integers(len(remaining)))]
-        move_to(pos[goal], REACH, goal)
-        remaining.remove(goal)          # the world removes the can when the hand arrives
-        taken += 1
-        linger(model.grasp_time_s, GRASP, goal)
-        move_to(drop, CARRY, goal)
-        linger(model.drop_time_s, IDLE, None)
-    return Episode(np.array(ts), np.array(hands), np.array(phases), truth, rem, ids, goals)
+        while True:
+            arrived = move(pos[goal], m.grasp_distance)
+            if arrived:
+                remaining.remove(goal)
+                taken += 1
+                emit(GRASP, goal)
+                break
+            emit(REACH, goal)
+        hold(m.linger - m.dt, GRASP, goal)
+        while not move(drop, m.dropoff_tolerance):
+            emit(CARRY, goal)
+        emit(IDLE, None)
+        hold(m.drop_pause - m.dt, IDLE, None)
+    return Episode(np.array(out_t), np.array(out_p), np.array(out_phase), out_goal, out_rem,
+                   ids, goals)

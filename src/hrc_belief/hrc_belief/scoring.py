@@ -47,23 +47,25 @@ class Scored:
                 np.array(self.t_in_reach), np.array(self.progress))
 
 
-def replay(episodes, params: InferenceParams, window_s: float | None = None) -> Scored:
-    """Run the tracker over every step of every episode, record features at REACH steps."""
+def replay(episodes, params: InferenceParams, window_s: float = 0.3) -> Scored:
+    """Run the tracker over every step of every episode, record features at REACH steps.
+
+    window_s is the velocity window of the direction baseline.
+    """
     out = Scored()
-    window_s = params.window_s if window_s is None else window_s
     for ep in episodes:
         est = GoalInference(params)
         pos = dict(zip(ep.goal_ids, ep.goals))
         current = None
         history: list = []                # (t, p) for the direction baseline's window
         reach_start_t = reach_start_p = None
-        prev_phase = None
+        prev_phase = prev_goal = None
         for k in range(len(ep.t)):
             t, p, phase, goal = float(ep.t[k]), ep.hand[k], int(ep.phase[k]), ep.goal[k]
             if ep.remaining[k] != current:
                 current = ep.remaining[k]
                 est.set_goals(list(current), np.array([pos[g] for g in current]).reshape(-1, 3))
-            if phase == REACH and prev_phase != REACH:
+            if phase == REACH and (prev_phase != REACH or goal != prev_goal):
                 out.n_reaches += 1
                 # the reach starts at the previous point (where the hand was when it set off)
                 reach_start_t = float(ep.t[k - 1]) if k else t
@@ -72,7 +74,7 @@ def replay(episodes, params: InferenceParams, window_s: float | None = None) -> 
             history.append((t, p))
             while len(history) > 2 and t - history[1][0] >= window_s:
                 history.pop(0)
-            prev_phase = phase
+            prev_phase, prev_goal = phase, goal
             if phase != REACH or goal not in current:
                 continue
             g = est.goals
