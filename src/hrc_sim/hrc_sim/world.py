@@ -426,9 +426,9 @@ class World:
         c = np.asarray(self.scenario.table.center, dtype=float)
         base = np.asarray(self.scenario.robot_base, dtype=float)
         target = 0.5 * (c + base)
-        target[2] = c[2] + 0.25
-        return {"target": target.tolist(), "distance": 2.2, "yaw": 50.0, "pitch": -35.0,
-                "fov": 50.0}
+        target[2] = float(self.scenario.table.top_z) + 0.1
+        return {"target": target.tolist(), "distance": 1.9, "yaw": 60.0, "pitch": -32.0,
+                "fov": 55.0}
 
     def set_state(self, q: Sequence[float], hands: dict | None = None,
                   remaining: Iterable[str] | None = None) -> None:

@@ -95,7 +95,13 @@ def make_node():
             self._steps_base = 0
             self._done_logged = False
             self._last = {"status": 0.0, "markers": 0.0, "diag": 0.0}
-            self._trace = open(p["trace_path"], "w") if p["trace_path"] else None
+            self._trace = None
+            if p["trace_path"]:
+                Path(p["trace_path"]).parent.mkdir(parents=True, exist_ok=True)
+                self._trace = open(p["trace_path"], "w")
+                self._trace.write(json.dumps({
+                    "scenario": self.scenario.name, "scenario_source": str(self.scenario.source),
+                    "dt": self.world.dt, "joint_names": self.world.joint_names}) + "\n")
             self._next_trace = 0.0
             self.publish_scene()
             self.publish_status()

@@ -1,0 +1,241 @@
+#!/usr/bin/env bash
+# Run the hrc stack once: set up, start every node on a fresh ROS domain, wait until the table
+# is cleared (or a timeout), stop everything cleanly and print a summary.
+#
+# Usage: scripts/run_stack.sh [--scenario NAME|PATH] [--seed N] [--timeout S] [--out DIR]
+#                             [--render[=gif|mp4]] [--skip-setup] [--help]
+#   --scenario   hrc_prm scenario name (default, cans12, cans24, two_humans) or YAML path
+#                (default: default)
+#   --seed       episode seed (default: 0)
+#   --timeout    seconds to wait for the task to finish (default: 120)
+#   --out        output folder (default: runs/<UTC timestamp>/): summary.json, trace.jsonl,
+#                logs/<node>.log, and with --render episode.gif (or .mp4) and frame.png
+#   --render     render the episode offline (TinyRenderer) after the run
+#   --skip-setup do not run scripts/setup.sh first (for repeated runs while developing)
+# Nodes at this stage: world, human (the arm holds its home pose). Environment:
+# HRC_DOMAIN_ID forces the ROS domain id (default: a free one in 1..100, locked while running).
+# Exit status: 0 when the table was cleared, 1 when not (timeout or a node died), 2 on bad usage.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+SCENARIO=default
+SEED=0
+TIMEOUT=120
+OUT=""
+RENDER=""
+SKIP_SETUP=0
+
+usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
+die_usage() { printf 'run_stack.sh: %s (see --help)\n' "$*" >&2; exit 2; }
+need_value() { [ $# -ge 2 ] && [ -n "$2" ] || die_usage "$1 needs a value"; }
+
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) need_value "$@"; SCENARIO="$2"; shift 2 ;;
+    --scenario=*) SCENARIO="${1#*=}"; shift ;;
+    --seed) need_value "$@"; SEED="$2"; shift 2 ;;
+    --seed=*) SEED="${1#*=}"; shift ;;
+    --timeout) need_value "$@"; TIMEOUT="$2"; shift 2 ;;
+    --timeout=*) TIMEOUT="${1#*=}"; shift ;;
+    --out) need_value "$@"; OUT="$2"; shift 2 ;;
+    --out=*) OUT="${1#*=}"; shift ;;
+    --render) RENDER=gif; shift ;;
+    --render=gif|--render=mp4) RENDER="${1#*=}"; shift ;;
+    --skip-setup) SKIP_SETUP=1; shift ;;
+    -h|--help) usage; exit 0 ;;
+    *) die_usage "unknown option '$1'" ;;
+  esac
+done
+[[ "$SEED" =~ ^[0-9]+$ ]] || die_usage "--seed must be a non-negative integer, got '$SEED'"
+[[ "$TIMEOUT" =~ ^[0-9]+([.][0-9]+)?$ ]] || die_usage "--timeout must be a number of seconds, got '$TIMEOUT'"
+
+say() { printf '[run_stack] %s\n' "$*"; }
+STAMP="$(date -u +%Y%m%dT%H%M%SZ)"
+OUT="${OUT:-$ROOT/runs/$STAMP}"
+mkdir -p "$OUT/logs"
+OUT="$(cd "$OUT" && pwd)"
+LOGS="$OUT/logs"
+T_START=$(date +%s.%N)
+
+# --- set up and build ----------------------------------------------------------------------
+if [ "$SKIP_SETUP" = 0 ]; then
+  "$ROOT/scripts/setup.sh"
+fi
+set +u
+# shellcheck disable=SC1091
+source "$ROOT/install/setup.bash"
+set -u
+PY="${HRC_VENV:-$ROOT/.venv}/bin/python"
+[ -x "$PY" ] || PY="$(command -v python3)"
+LIB="$ROOT/install"
+exe() { printf '%s/%s/lib/%s/%s' "$LIB" "$1" "$1" "$2"; }
+
+# The planner needs the roadmap; the world and human of this stage do not, so a failure is
+# fatal only once a node of the stack uses it (ROADMAP_REQUIRED=1).
+ROADMAP_REQUIRED=0
+if [ -x "$(exe hrc_prm build_roadmap)" ]; then
+  say "roadmap cache for '$SCENARIO' (built only if missing or stale)"
+  if "$(exe hrc_prm build_roadmap)" --scenario "$SCENARIO" > "$LOGS/build_roadmap.log" 2>&1; then
+    tail -1 "$LOGS/build_roadmap.log"
+  elif [ "$ROADMAP_REQUIRED" = 1 ]; then
+    say "ERROR: build_roadmap failed, see $LOGS/build_roadmap.log"; tail -5 "$LOGS/build_roadmap.log" >&2
+    exit 1
+  else
+    say "WARNING: build_roadmap failed (not needed by this stack yet), see $LOGS/build_roadmap.log"
+  fi
+fi
+
+# --- a fresh ROS domain, localhost only -------------------------------------------------------
+LOCK_DIR="${TMPDIR:-/tmp}/hrc-domains"
+mkdir -p "$LOCK_DIR"
+DOMAIN=""
+if [ -n "${HRC_DOMAIN_ID:-}" ]; then
+  DOMAIN="$HRC_DOMAIN_ID"
+else
+  for _ in $(seq 1 300); do
+    cand=$(( (RANDOM % 100) + 1 ))
+    exec {LOCK_FD}>"$LOCK_DIR/$cand.lock"
+    if flock -n "$LOCK_FD"; then DOMAIN=$cand; break; fi
+    exec {LOCK_FD}>&-
+  done
+  [ -n "$DOMAIN" ] || { say "ERROR: no free ROS domain id in 1..100"; exit 1; }
+fi
+export ROS_DOMAIN_ID="$DOMAIN"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export PYTHONUNBUFFERED=1 RCUTILS_COLORIZED_OUTPUT=0
+
+# --- start the nodes, each in its own process group -----------------------------------------
+NAMES=()
+PIDS=()
+start_node() {  # start_node NAME EXECUTABLE ARGS...
+  local name="$1"; shift
+  setsid "$@" > "$LOGS/$name.log" 2>&1 < /dev/null &
+  NAMES+=("$name"); PIDS+=("$!")
+  say "started $name (pid $!, log $LOGS/$name.log)"
+}
+alive() { kill -0 "$1" 2>/dev/null; }
+stop_one() {  # SIGINT the group, wait up to 5 s, then SIGKILL; reap
+  local name="$1" pid="$2" i
+  if alive "$pid"; then
+    kill -INT -- "-$pid" 2>/dev/null || true
+    for i in $(seq 1 50); do alive "$pid" || break; sleep 0.1; done
+    if alive "$pid"; then
+      say "$name did not stop on SIGINT within 5 s: SIGKILL"
+      kill -KILL -- "-$pid" 2>/dev/null || true
+    fi
+  fi
+  kill -KILL -- "-$pid" 2>/dev/null || true   # anything left in its group
+  wait "$pid" 2>/dev/null || true
+}
+STOPPED=0
+stop_all() {  # newest first, one at a time (Fast DDS shutdown hang, see ENVIRONMENT.md)
+  [ "$STOPPED" = 1 ] && return 0
+  STOPPED=1
+  local i
+  for (( i=${#PIDS[@]}-1; i>=0; i-- )); do
+    stop_one "${NAMES[$i]}" "${PIDS[$i]}"
+    sleep 0.2
+  done
+}
+on_signal() { say "interrupted: stopping the nodes"; INTERRUPTED=1; }
+INTERRUPTED=0
+trap stop_all EXIT
+trap on_signal INT TERM
+
+WORLD_SUMMARY="$OUT/world_summary.json"
+rm -f "$WORLD_SUMMARY" "$OUT/trace.jsonl"
+say "scenario '$SCENARIO', seed $SEED, ROS_DOMAIN_ID=$DOMAIN (localhost), timeout ${TIMEOUT} s, out $OUT"
+start_node world "$(exe hrc_sim world)" --ros-args -p "scenario:=$SCENARIO" \
+  -p "summary_path:=$WORLD_SUMMARY" -p "trace_path:=$OUT/trace.jsonl"
+start_node human "$(exe hrc_sim human)" --ros-args -p "scenario:=$SCENARIO" -p "seed:=$SEED"
+
+# --- wait until done, a node dies, or the timeout ---------------------------------------------
+STATUS=timeout
+deadline=$(awk -v t="$(date +%s.%N)" -v d="$TIMEOUT" 'BEGIN { printf "%.3f", t + d }')
+while :; do
+  if [ -f "$WORLD_SUMMARY" ] && grep -q '"done": true' "$WORLD_SUMMARY"; then STATUS=done; break; fi
+  dead=""
+  for i in "${!PIDS[@]}"; do alive "${PIDS[$i]}" || dead="${NAMES[$i]}"; done
+  if [ -n "$dead" ]; then STATUS="died:$dead"; say "ERROR: $dead exited early (see $LOGS/$dead.log)"; break; fi
+  [ "$INTERRUPTED" = 1 ] && { STATUS=interrupted; break; }
+  if awk -v t="$(date +%s.%N)" -v d="$deadline" 'BEGIN { exit !(t >= d) }'; then break; fi
+  sleep 0.2
+done
+say "stopping ($STATUS)"
+stop_all
+trap - INT TERM
+
+# --- pictures and summary -----------------------------------------------------------------------
+RENDERED=""
+if [ -n "$RENDER" ] && [ -s "$OUT/trace.jsonl" ]; then
+  say "rendering the episode (TinyRenderer) to $OUT/episode.$RENDER"
+  if "$(exe hrc_sim render_episode)" --trace "$OUT/trace.jsonl" --scenario "$SCENARIO" \
+      --out "$OUT/episode.$RENDER" --frame "$OUT/frame.png" > "$LOGS/render.log" 2>&1; then
+    RENDERED="$OUT/episode.$RENDER"
+  else
+    say "WARNING: rendering failed, see $LOGS/render.log"
+  fi
+fi
+
+T_END=$(date +%s.%N)
+"$PY" - "$OUT" "$STATUS" "$SCENARIO" "$SEED" "$TIMEOUT" "$DOMAIN" "$T_START" "$T_END" \
+    "$RENDERED" <<'PYEOF'
+import json, math, sys
+from pathlib import Path
+
+out, status, scenario, seed, timeout, domain, t0, t1, rendered = sys.argv[1:10]
+out = Path(out)
+world = {}
+try:
+    world = json.loads((out / "world_summary.json").read_text())
+except (OSError, ValueError):
+    pass
+events = world.get("safety_events") or {}
+summary = {
+    "done": bool(world.get("done", False)),
+    "completion_time_s": world.get("completion_time_s"),
+    "cans_by_agent": world.get("cans_by_agent", {}),
+    "min_separation_m": world.get("min_separation_m"),
+    "safety_events": {"contacts": events.get("contacts", 0),
+                      "separation_violations": events.get("separation_violations", 0),
+                      "rejected_inputs": events.get("rejected_inputs", 0),
+                      "total": events.get("total", 0)},
+    "status": status,
+    "scenario": world.get("scenario", scenario),
+    "seed": int(seed),
+    "timeout_s": float(timeout),
+    "wall_time_s": round(float(t1) - float(t0), 2),
+    "sim_elapsed_s": world.get("elapsed_s"),
+    "total_cans": world.get("total"),
+    "remaining": world.get("remaining"),
+    "taken": world.get("taken", []),
+    "ros_domain_id": int(domain),
+    "nodes": ["world", "human"],
+    "logs": str(out / "logs"),
+    "trace": str(out / "trace.jsonl"),
+    "render": rendered or None,
+}
+(out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+def fmt(v, unit=""):
+    return "n/a" if v is None else (f"{v:.3f}{unit}" if isinstance(v, float) else f"{v}{unit}")
+
+ev = summary["safety_events"]
+lines = [
+    "=" * 64,
+    f" hrc run: scenario {summary['scenario']!r}, seed {summary['seed']}  ->  {status.upper()}",
+    "=" * 64,
+    f" table cleared     : {'yes' if summary['done'] else 'no'}"
+    + (f" ({len(summary['remaining'] or [])} cans left)" if not summary['done'] else ""),
+    f" completion time   : {fmt(summary['completion_time_s'], ' s')} (simulated)",
+    f" cans by agent     : " + ", ".join(f"{k} {v}" for k, v in summary["cans_by_agent"].items()),
+    f" min hand-arm dist : {fmt(summary['min_separation_m'], ' m')}",
+    f" safety events     : {ev['contacts']} contacts, {ev['separation_violations']} separation "
+    f"violations, {ev['rejected_inputs']} rejected inputs",
+    f" wall time         : {summary['wall_time_s']:.1f} s (ROS_DOMAIN_ID {domain})",
+    f" output            : {out}/summary.json" + (f", {rendered}" if rendered else ""),
+    "=" * 64,
+]
+print("\n".join(lines))
+PYEOF
+[ "$STATUS" = done ]
