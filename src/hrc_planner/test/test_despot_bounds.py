@@ -72,15 +72,14 @@ def test_chain_bounds_bracket_exact_value_every_budget(n):
     model = Chain(n=n)
     exact = model.exact_value(0)
     belief = model.initial_belief(np.random.default_rng(0), 10)
-    for trials in [0, 1, 2, 3, 4, 6, 10, 30, 100]:
+    for trials in [0, 1, 2, 3, 4, 6, 10, 30, 100, 600]:
         res = Despot(model, DespotConfig(num_scenarios=20, search_depth=30)).search(
             belief, np.random.default_rng(1), max_trials=trials)
         assert res.stats.root_lower <= exact + TOL
         assert exact <= res.stats.root_upper + TOL
-    # the lower bound has found the optimal walk; on short chains the
-    # (infinite, "stay") tree is resolved too and the gap closes
+    # the optimistic upper bound makes DESPOT try every "stay" branch first
+    # (2^(n-1) trials on this chain); then the gap closes on the exact value
+    assert res.stats.stop_reason == 'no_gap'
     assert abs(res.stats.root_lower - exact) < 1e-9
+    assert abs(res.stats.root_upper - exact) < 1e-9
     assert res.action == 1
-    if n <= 6:
-        assert res.stats.stop_reason == 'no_gap'
-        assert abs(res.stats.root_upper - exact) < 1e-6

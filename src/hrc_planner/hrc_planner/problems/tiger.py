@@ -46,6 +46,8 @@ class Tiger(Model):
     def obs_probability(self, next_states, action, obs):
         if int(action) != LISTEN:
             return np.full(len(next_states), 1.0 if obs == NONE else 0.0)
+        if obs not in (0, 1):
+            return np.zeros(len(next_states))
         return np.where(next_states[:, 0] == obs, self.accuracy, 1.0 - self.accuracy)
 
     def initial_belief(self, rng, n):
