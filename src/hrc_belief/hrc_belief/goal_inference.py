@@ -18,17 +18,19 @@ Rules for what a real table brings (each documented in the README):
     `grasp_radius_m` of the hand (the hand took it) or was the most likely goal (the hand's
     target vanished, it will retarget), the reach restarts at the current point;
   * goals added / moved: their d_0 is computed from the current p_0 (they start from the prior);
-  * new reach: p_0 is reset (and the belief returns to the prior) after a grasp, when the hand
-    moves again after resting for `rest_time_s` (e.g. at a drop-off), when it turns around
-    (windowed velocity against the reach direction, cosine below `turn_cos`), and after a gap
-    in the data longer than `stale_timeout_s`;
-  * hand at rest (windowed speed below `rest_speed`): points are still used (they carry no
-    motion, so the belief barely moves); the rest only matters for the reset above;
-  * noise: the belief uses only p_0 and p_t, so position noise enters once (not accumulated
-    along the path), and the velocity tests use a `window_s` window, not one noisy step;
+  * new reach: p_0 is reset (and the belief returns to the prior) after a grasp; when the
+    hand has been still (steps slower than `rest_speed`) for `rest_time_s`, at the rest point
+    (e.g. at a drop-off: the next motion starts from there); when it turns around (a moving
+    step whose cosine with the reach direction p_{t-1} - p_0 is below `turn_cos`, p_0 := the
+    turning point p_{t-1}); and after a gap in the data longer than `stale_timeout_s`;
+  * hand at rest: still points are used (they carry no motion, so the belief barely moves);
+    rest only matters for the reset above;
+  * noise: the belief uses only p_0 and p_t, so position noise enters once (it does not
+    accumulate along the path); the one-step rest/turn tests rely on a reaching step (~5 cm
+    at 0.5 m/s, 10 Hz) being long against the per-step noise (~3 mm for hrc_sim's default);
   * prior: uniform unless weights are given per goal id (unknown ids weigh 1);
-  * stale hand: `decayed(age)` tempers the likelihood by w = exp(-(age - timeout)/tau), i.e.
-    P proportional to prior * exp(-w beta C), which slides to the prior as w -> 0.
+  * stale hand: `decayed(age)` mixes the last belief with the prior, weight
+    w = exp(-(age - timeout)/tau) on the belief, so it slides to the prior as w -> 0.
 """
 from __future__ import annotations
 
@@ -276,16 +278,22 @@ class GoalInference:
         return self.path_length + self._excess
 
     def staleness_weight(self, age_s: float) -> float:
-        """Weight of the likelihood after `age_s` seconds without a point (1 = fresh)."""
+        """Weight of the last fresh belief after `age_s` seconds without a point (1 = fresh)."""
         over = age_s - self.params.stale_timeout_s
         return 1.0 if over <= 0.0 else math.exp(-over / self.params.decay_tau_s)
 
     def decayed(self, age_s: float) -> tuple[np.ndarray, bool]:
-        """(probabilities, stale) after `age_s` seconds of silence: tempered toward the prior."""
+        """(probabilities, stale) after `age_s` seconds of silence.
+
+        Stale beliefs are the mixture w * belief + (1 - w) * prior: after one decay_tau_s past
+        the timeout 37% of the evidence is left, whatever beta is (tempering the exponent
+        instead would take beta-dependent ages to forget a sharp belief).
+        """
         w = self.staleness_weight(age_s)
         if w >= 1.0:
             return self._probs.copy(), False
-        return _log_normalise(self._log_prior - w * self.params.beta * self._excess), True
+        prior = np.exp(self._log_prior) if self._log_prior.size else self._log_prior
+        return w * self._probs + (1.0 - w) * prior, True
 
 
 class HumanBeliefs:

@@ -1,0 +1,262 @@
+"""`belief_tracker`: the ROS shell around hrc_belief.goal_inference (one estimator per human).
+
+Messages in, core calls, messages out; nothing else. See `belief_tracker --help`.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+
+from .params import load_defaults, usage
+
+
+def _help_requested(argv) -> bool:
+    args = argv[1:]
+    if "--ros-args" in args:
+        args = args[:args.index("--ros-args")]
+    return "-h" in args or "--help" in args
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    if _help_requested(argv):
+        print(usage())
+        return 0
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"flag": False}
+
+    def on_signal(signum, _frame):
+        stop["flag"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = None
+    try:
+        node = _make_node_class()()
+        while not stop["flag"] and rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
+        node.get_logger().info("belief_tracker: shutting down")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def _make_node_class():
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import PointStamped
+    from hrc_msgs.msg import GoalBelief, Scene
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    import numpy as np
+
+    from .goal_inference import GoalInference, InferenceParams
+    from .hand_filter import HandFilter, workspace_box
+
+    def to_time(t: float) -> Time:
+        sec = math.floor(t)
+        return Time(sec=int(sec), nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+
+    class BeliefTrackerNode(Node):
+        def __init__(self):
+            super().__init__("belief_tracker")
+            self.defaults = load_defaults()
+            for name, value in self.defaults.items():    # the one place parameters are declared
+                self.declare_parameter(name, value)
+            g = lambda n: self.get_parameter(n).value  # noqa: E731
+            self.human_ids = [str(h) for h in g("human_ids")]
+            self.core_params = InferenceParams(
+                beta=float(g("beta")), rest_speed=float(g("rest_speed")),
+                rest_time_s=float(g("rest_time_s")), turn_cos=float(g("turn_cos")),
+                min_reach_m=float(g("min_reach_m")), grasp_radius_m=float(g("grasp_radius_m")),
+                stale_timeout_s=float(g("stale_timeout_s")), decay_tau_s=float(g("decay_tau_s")))
+            self.frame_id = str(g("frame_id"))
+            self.margin = float(g("workspace_margin_m"))
+            self.height = float(g("workspace_height_m"))
+            self.goal_height_fraction = float(g("goal_height_fraction"))
+            self.throttle = float(g("log_throttle_s"))
+            self.est = {h: GoalInference(self.core_params) for h in self.human_ids}
+            self.filters = {h: HandFilter(self.frame_id, float(g("max_age_s")),
+                                          float(g("max_future_s"))) for h in self.human_ids}
+            self.last_rx = {h: None for h in self.human_ids}   # node-clock time of last accepted point
+            self.stale_published = {h: 0 for h in self.human_ids}
+            self.bad_scene_objects = 0
+            self.before_scene = 0
+            self.have_scene = False
+            self.goal_pos: dict[str, np.ndarray] = {}
+
+            belief_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                                    reliability=ReliabilityPolicy.RELIABLE)
+            hand_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                                  reliability=ReliabilityPolicy.BEST_EFFORT)  # matches both kinds
+            scene_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                   reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.pubs = {h: self.create_publisher(GoalBelief, f"/{h}/goal_belief", belief_qos)
+                         for h in self.human_ids}
+            self.marker_pub = self.create_publisher(MarkerArray, str(g("marker_topic")), 10)
+            self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self.create_subscription(Scene, "/scene", self.on_scene, scene_qos)
+            for h in self.human_ids:
+                self.create_subscription(PointStamped, f"/{h}/hand",
+                                         lambda msg, h=h: self.on_hand(h, msg), hand_qos)
+            self.create_timer(1.0 / max(float(g("stale_rate_hz")), 1e-3), self.on_stale_timer)
+            self.create_timer(max(float(g("diagnostics_period_s")), 0.05), self.publish_diagnostics)
+            self.get_logger().info(
+                f"belief_tracker: humans {self.human_ids}, beta {self.core_params.beta:g} 1/m, "
+                f"stale after {self.core_params.stale_timeout_s:g} s")
+
+        # -- inputs ------------------------------------------------------------------------
+        def now_s(self) -> float:
+            return self.get_clock().now().nanoseconds * 1e-9
+
+        def on_scene(self, msg) -> None:
+            ids, pos = [], []
+            for obj in msg.objects:
+                p = obj.position
+                v = (p.x, p.y, p.z + self.goal_height_fraction * obj.height)
+                if not all(math.isfinite(c) for c in v) or not obj.id or obj.id in ids:
+                    self.bad_scene_objects += 1
+                    self.get_logger().warn(
+                        f"/scene: ignoring object {obj.id!r} (non-finite, empty or duplicate "
+                        f"id; {self.bad_scene_objects} so far)", throttle_duration_sec=self.throttle)
+                    continue
+                ids.append(obj.id)
+                pos.append(v)
+            tp, ts = msg.table_pose.position, msg.table_size
+            center, size = (tp.x, tp.y, tp.z), (ts.x, ts.y, ts.z)
+            box = None
+            if all(math.isfinite(c) for c in center + size) and min(size) > 0:
+                box = workspace_box(center, size, self.margin, self.height)
+            for h in self.human_ids:
+                self.filters[h].box_lo, self.filters[h].box_hi = box if box else (None, None)
+                self.est[h].set_goals(ids, np.array(pos).reshape(-1, 3))
+            self.goal_pos = dict(zip(ids, (np.array(v) for v in pos)))
+            first = not self.have_scene
+            self.have_scene = True
+            if first:
+                self.get_logger().info(f"/scene: {len(ids)} goals ({msg.scenario})")
+            for h in self.human_ids:          # the planner should see a removal at once
+                if self.est[h].t_last is not None:
+                    self.publish_belief(h, self.now_s(), stale=False)
+
+        def on_hand(self, h: str, msg) -> None:
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            p = (msg.point.x, msg.point.y, msg.point.z)
+            now = self.now_s()
+            f = self.filters[h]
+            reason = f.check(stamp, p, msg.header.frame_id, now)
+            if reason is not None:
+                self.get_logger().warn(
+                    f"/{h}/hand: dropped point ({reason}; {f.dropped[reason]} {reason}, "
+                    f"{f.dropped_total} dropped in all)", throttle_duration_sec=self.throttle)
+                return
+            self.est[h].update(stamp, p)
+            self.last_rx[h] = now
+            if not self.have_scene:
+                self.before_scene += 1
+                self.get_logger().info("waiting for /scene before publishing beliefs",
+                                       throttle_duration_sec=self.throttle)
+                return
+            self.publish_belief(h, stamp, stale=False)
+
+        # -- outputs -----------------------------------------------------------------------
+        def publish_belief(self, h: str, stamp: float, stale: bool, probs=None) -> None:
+            est = self.est[h]
+            msg = GoalBelief()
+            msg.header.stamp = to_time(stamp)
+            msg.header.frame_id = self.frame_id
+            msg.human_id = h
+            msg.goal_ids = list(est.goal_ids)
+            msg.probabilities = [float(x) for x in (est.probabilities if probs is None else probs)]
+            msg.reach_start = to_time(est.reach_start_t or 0.0)
+            msg.points_in_reach = int(est.points_in_reach)
+            msg.stale = bool(stale)
+            self.pubs[h].publish(msg)
+            self.publish_markers(h, msg.goal_ids, msg.probabilities, stale)
+
+        def publish_markers(self, h: str, ids, probs, stale: bool) -> None:
+            arr = MarkerArray()
+            ns = f"belief/{h}"
+            clear = Marker(ns=ns, action=Marker.DELETEALL)
+            clear.header.frame_id = self.frame_id
+            arr.markers.append(clear)
+            k = self.human_ids.index(h)
+            stamp = self.get_clock().now().to_msg()
+            for i, (gid, pr) in enumerate(zip(ids, probs)):
+                g = self.goal_pos.get(gid)
+                if g is None:
+                    continue
+                bar = Marker(ns=ns, id=i, type=Marker.CYLINDER, action=Marker.ADD)
+                bar.header.frame_id, bar.header.stamp = self.frame_id, stamp
+                hgt = 0.01 + 0.3 * float(pr)
+                bar.pose.position.x = float(g[0])
+                bar.pose.position.y = float(g[1]) + 0.03 * k
+                bar.pose.position.z = float(g[2]) + 0.02 + hgt / 2
+                bar.pose.orientation.w = 1.0
+                bar.scale.x = bar.scale.y = 0.02
+                bar.scale.z = hgt
+                bar.color.r, bar.color.g, bar.color.b = float(pr), 0.2, 1.0 - float(pr)
+                bar.color.a = 0.4 if stale else 0.9
+                arr.markers.append(bar)
+            self.marker_pub.publish(arr)
+
+        def on_stale_timer(self) -> None:
+            now = self.now_s()
+            for h in self.human_ids:
+                if self.last_rx[h] is None or not self.have_scene:
+                    continue
+                probs, stale = self.est[h].decayed(now - self.last_rx[h])
+                if stale:
+                    self.stale_published[h] += 1
+                    self.publish_belief(h, now, stale=True, probs=probs)
+
+        def publish_diagnostics(self) -> None:
+            arr = DiagnosticArray()
+            arr.header.stamp = self.get_clock().now().to_msg()
+            now = self.now_s()
+            for h in self.human_ids:
+                f, est = self.filters[h], self.est[h]
+                age = None if self.last_rx[h] is None else now - self.last_rx[h]
+                stale = age is None or age > self.core_params.stale_timeout_s
+                st = DiagnosticStatus(name=f"belief_tracker: {h}", hardware_id=h)
+                st.level = DiagnosticStatus.WARN if stale else DiagnosticStatus.OK
+                st.message = ("no hand data" if age is None else "hand stale" if stale else "ok")
+                values = {"accepted": f.accepted, "dropped_total": f.dropped_total,
+                          **{f"dropped_{r}": n for r, n in f.dropped.items()},
+                          "stale_beliefs_published": self.stale_published[h],
+                          "points_before_scene": self.before_scene,
+                          "bad_scene_objects": self.bad_scene_objects,
+                          "goals": len(est.goal_ids),
+                          **{f"resets_{r}": n for r, n in est.reset_counts.items()},
+                          "hand_age_s": "" if age is None else f"{age:.3f}"}
+                st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+                arr.status.append(st)
+            self.diag_pub.publish(arr)
+
+    return BeliefTrackerNode
+
+
+def __getattr__(name):
+    # The node class needs rclpy; build it on first use so `--help` never imports ROS.
+    if name == "BeliefTrackerNode":
+        cls = _make_node_class()
+        globals()["BeliefTrackerNode"] = cls
+        return cls
+    raise AttributeError(name)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
