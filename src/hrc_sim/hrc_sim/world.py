@@ -119,6 +119,9 @@ class World:
         self.rejected: dict[str, int] = {}
         self._active_contacts: set[tuple[str, str]] = set()
         self._active_violations: set[str] = set()
+        self._synced_q: np.ndarray | None = None
+        self._tcp_cache: np.ndarray | None = None
+        self._scene_changed = True   # pybullet contacts need a fresh query
         with _quiet_stdout():  # pybullet prints its build time and URDF warnings on stdout
             self._build_bullet()
 
@@ -177,10 +180,17 @@ class World:
                 physicsClientId=cid)
         self._sync_arm()
 
-    def _sync_arm(self) -> None:
+    def _sync_arm(self) -> bool:
+        """Pose the pybullet arm; False (and nothing done) when it has not moved."""
+        q = self._tracker.q
+        if self._synced_q is not None and np.array_equal(q, self._synced_q):
+            return False
         pb, cid = self._pb, self._cid
-        for j, q in zip(self._joint_index, self._tracker.q):
-            pb.resetJointState(self._robot, j, float(q), physicsClientId=cid)
+        for j, qj in zip(self._joint_index, q):
+            pb.resetJointState(self._robot, j, float(qj), physicsClientId=cid)
+        self._synced_q = q.copy()
+        self._tcp_cache = None
+        return True
 
     def close(self) -> None:
         if getattr(self, "_cid", None) is not None:
@@ -245,7 +255,8 @@ class World:
         self._tracker.step()
         self.elapsed = (self.steps + 1) * self.dt
         self.steps += 1
-        self._sync_arm()
+        if self._sync_arm():
+            self._scene_changed = True
         q = self._tracker.q
         tcp = self.tcp_position()
         for hid, hp in self.hands.items():
@@ -268,7 +279,9 @@ class World:
             self.completion_time = self.elapsed
         moving = self.moving
         self._check_hands(q, moving)
-        self._check_contacts(tcp)
+        if self._scene_changed:  # an arm at rest among unchanged cans has the same contacts
+            self._check_contacts(tcp)
+            self._scene_changed = False
         result.events = self.events[pending:]
         return result
 
@@ -293,6 +306,7 @@ class World:
         self.taken.append((can_id, agent))
         body = self._can_bodies.pop(can_id)
         self._pb.removeBody(body, physicsClientId=self._cid)
+        self._scene_changed = True
 
     def _check_hands(self, q: np.ndarray, moving: bool) -> None:
         if not self.hands:
@@ -376,7 +390,10 @@ class World:
         return not self._remaining
 
     def tcp_position(self) -> np.ndarray:
-        return _tcp(self.robot, self._tracker.q)
+        if self._tcp_cache is None or self._synced_q is None \
+                or not np.array_equal(self._synced_q, self._tracker.q):
+            self._tcp_cache = _tcp(self.robot, self._tracker.q)
+        return self._tcp_cache.copy()
 
     def cans_by_agent(self) -> dict[str, int]:
         out: dict[str, int] = {ROBOT: 0}
@@ -446,6 +463,7 @@ class World:
                 if cid not in keep:
                     self._remaining.remove(cid)
                     self._pb.removeBody(self._can_bodies.pop(cid), physicsClientId=self._cid)
+            self._scene_changed = True
 
 
 def _id_key(can_id: str):
