@@ -150,7 +150,7 @@ def _make_node_class():
                 self.get_logger().info(f"/scene: {len(ids)} goals ({msg.scenario})")
             for h in self.human_ids:          # the planner should see a removal at once
                 if self.est[h].t_last is not None:
-                    self.publish_belief(h, self.now_s(), stale=False)
+                    self.publish_belief(h, self.get_clock().now().to_msg(), stale=False)
 
         def on_hand(self, h: str, msg) -> None:
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -170,13 +170,13 @@ def _make_node_class():
                 self.get_logger().info("waiting for /scene before publishing beliefs",
                                        throttle_duration_sec=self.throttle)
                 return
-            self.publish_belief(h, stamp, stale=False)
+            self.publish_belief(h, msg.header.stamp, stale=False)   # the point's own stamp
 
         # -- outputs -----------------------------------------------------------------------
-        def publish_belief(self, h: str, stamp: float, stale: bool, probs=None) -> None:
+        def publish_belief(self, h: str, stamp, stale: bool, probs=None) -> None:
             est = self.est[h]
             msg = GoalBelief()
-            msg.header.stamp = to_time(stamp)
+            msg.header.stamp = stamp
             msg.header.frame_id = self.frame_id
             msg.human_id = h
             msg.goal_ids = list(est.goal_ids)
@@ -221,7 +221,8 @@ def _make_node_class():
                 probs, stale = self.est[h].decayed(now - self.last_rx[h])
                 if stale:
                     self.stale_published[h] += 1
-                    self.publish_belief(h, now, stale=True, probs=probs)
+                    self.publish_belief(h, self.get_clock().now().to_msg(), stale=True,
+                                        probs=probs)
 
         def publish_diagnostics(self) -> None:
             arr = DiagnosticArray()
