@@ -186,6 +186,23 @@ def test_arm_into_the_table_is_a_contact_event(world):
     assert any(b == "table" for _, b in names), names
 
 
+def test_arm_into_a_can_it_is_not_grasping_is_a_contact_event(scenario, world):
+    park_hand(world)
+    # found by search: the wrist sweeps through can_2 while the TCP is > 0.1 m from its top
+    q = np.array([0.17, -1.204, 2.059, -1.298, -1.076, 0.817])
+    assert np.linalg.norm(RobotModel.for_scenario(scenario).fk_ee(q)
+                          - can_grasp_point(scenario.can("can_2"))) > 0.1
+    move(world, q, duration=2.0)
+    hits = [ev for ev in world.events if ev.kind == CONTACT]
+    assert hits and {ev.agent_b for ev in hits} == {"can_2"}
+    assert all(ev.agent_a.startswith("arm:") for ev in hits)
+    n = len(hits)
+    for _ in range(20):  # resting in contact: no new events
+        world.step()
+    assert len([ev for ev in world.events if ev.kind == CONTACT]) == n
+    assert "can_2" in world.remaining
+
+
 def test_human_alone_clears_the_default_table_and_same_seed_same_episode(scenario):
     a = run_episode(scenario, seed=5, human_params=FAST, trace_rate_hz=10)
     b = run_episode(scenario, seed=5, human_params=FAST, trace_rate_hz=10)
