@@ -101,8 +101,13 @@ SELF_PAIRS = tuple((_CAP_INDEX[a], _CAP_INDEX[b]) for a, b in (
     ("gripper", "forearm"), ("wrist_3", "base"), ("wrist_3", "shoulder"),
     ("wrist_3", "upper_arm"), ("wrist_2", "base"), ("wrist_2", "shoulder"),
     ("wrist_2", "upper_arm"), ("wrist_1", "base"), ("forearm", "base"),
-    ("forearm", "shoulder"), ("wrist_1", "shoulder"),
+    ("forearm", "shoulder"), ("wrist_1", "shoulder"), ("gripper", "wrist_1"),
+    ("elbow", "base"), ("wrist_2", "elbow"), ("wrist_3", "elbow"),
+    ("gripper", "elbow"), ("wrist_3", "forearm"),
 ))
+# Left out on purpose: wrist_3/wrist_1 and gripper/wrist_2 sit 0.01-0.015 m apart by
+# construction (the wrist housings), whatever the joint angles; upper_arm/base is 0.0215 m
+# apart for every shoulder_lift (the closest points are on the lift axis).
 
 
 class UnreachableError(ValueError):
@@ -241,12 +246,17 @@ class RobotModel:
         # flange and TCP: fixed frames beyond wrist 3 (the gripper geometry is on the flange)
         D6 = _DH_FIXED[5]
         out.append('  <link name="flange">')
+        out.append('    <inertial><origin xyz="0 0 0.05" rpy="0 0 0"/><mass value="0.9"/>'
+                   '<inertia ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.001"/>'
+                   '</inertial>')
         cap = CAPSULES[_CAP_INDEX["gripper"]]
         out += self._capsule_xml(np.array(cap.p0, float), np.array(cap.p1, float), cap.radius)
         out.append('  </link>')
         out.append(f'  <joint name="flange_joint" type="fixed"><parent link="wrist_3_link"/>'
                    f'<child link="flange"/><origin xyz="{_fmt(D6[:3, 3])}" rpy="0 0 0"/></joint>')
-        out.append('  <link name="tcp"/>')
+        out.append('  <link name="tcp"><inertial><origin xyz="0 0 0" rpy="0 0 0"/>'
+                   '<mass value="0.001"/><inertia ixx="1e-7" ixy="0" ixz="0" iyy="1e-7" '
+                   'iyz="0" izz="1e-7"/></inertial></link>')
         out.append(f'  <joint name="tcp_joint" type="fixed"><parent link="flange"/>'
                    f'<child link="tcp"/><origin xyz="0 0 {TOOL_LENGTH:.12g}" rpy="0 0 0"/></joint>')
         out.append("</robot>")
@@ -290,6 +300,33 @@ class RobotModel:
 
     # ------------------------------------------------------------------ kinematics
 
+    def _fk_columns(self, q: np.ndarray) -> list:
+        """Frames 0..6 as (x, y, z, t) columns, each (N, 3): the DH chain written out per
+        column so every step is a few elementwise ops on (N, 3) arrays (no small matmuls)."""
+        n = q.shape[0]
+        B = self.base_T
+        x = np.broadcast_to(B[:3, 0], (n, 3))
+        y = np.broadcast_to(B[:3, 1], (n, 3))
+        z = np.broadcast_to(B[:3, 2], (n, 3))
+        t = np.broadcast_to(B[:3, 3], (n, 3))
+        frames = [(x, y, z, t)]
+        c, s = np.cos(q), np.sin(q)
+        for i in range(6):
+            ci, si = c[:, i, None], s[:, i, None]
+            x1 = ci * x + si * y                   # Rz(q)
+            y1 = ci * y - si * x
+            t = t + DH_D[i] * z + DH_A[i] * x1     # Tz(d) Tx(a)
+            ca, sa = _DH_FIXED[i][1, 1], _DH_FIXED[i][2, 1]
+            if sa == 0.0:                          # Rx(alpha)
+                y2, z2 = (y1, z) if ca > 0 else (-y1, -z)
+            elif ca == 0.0:
+                y2, z2 = sa * z, -sa * y1
+            else:
+                y2, z2 = ca * y1 + sa * z, ca * z - sa * y1
+            x, y, z = x1, y2, z2
+            frames.append((x, y, z, t))
+        return frames
+
     def fk_frames(self, q) -> np.ndarray:
         """World transforms of DH frames 0..6 and the TCP (7): (N, 8, 4, 4) or (8, 4, 4)."""
         q = np.asarray(q, dtype=float)
@@ -298,30 +335,14 @@ class RobotModel:
         if q.shape[-1] != 6:
             raise ValueError(f"q: expected 6 joint values, got shape {q.shape}")
         n = q.shape[0]
-        out = np.empty((n, 8, 4, 4))
-        T = np.broadcast_to(self.base_T, (n, 4, 4)).copy()
-        out[:, 0] = T
-        c, s = np.cos(q), np.sin(q)
-        for i in range(6):
-            D = _DH_FIXED[i]
-            # Rz(q) @ D without building Rz: rows 0/1 mix, rows 2/3 stay.
-            M = np.empty((n, 4, 4))
-            ci, si = c[:, i, None], s[:, i, None]
-            M[:, 0] = ci * D[0] - si * D[1]
-            M[:, 1] = si * D[0] + ci * D[1]
-            M[:, 2] = D[2]
-            M[:, 3] = D[3]
-            T = T @ M
-            out[:, i + 1] = T
-        tcp = out[:, 6].copy()
-        tcp[:, :3, 3] += TOOL_LENGTH * tcp[:, :3, 2]
-        out[:, 7] = tcp
+        out = np.zeros((n, 8, 4, 4))
+        out[:, :, 3, 3] = 1.0
+        cols = self._fk_columns(q)
+        for f, (x, y, z, t) in enumerate(cols):
+            out[:, f, :3, 0], out[:, f, :3, 1], out[:, f, :3, 2], out[:, f, :3, 3] = x, y, z, t
+        out[:, 7] = out[:, 6]
+        out[:, 7, :3, 3] += TOOL_LENGTH * out[:, 6, :3, 2]
         return out[0] if single else out
-
-    def fk_ee(self, q) -> np.ndarray:
-        """TCP position(s) in world: (N, 3) for (N, 6), (3,) for (6,)."""
-        F = self.fk_frames(q)
-        return F[..., 7, :3, 3].copy()
 
     def fk_tcp_pose(self, q):
         """TCP (position (3,), rotation (3, 3)) in world for one configuration."""
@@ -331,14 +352,34 @@ class RobotModel:
     def link_capsules(self, q):
         """Collision capsules in world: a, b (N, L, 3) and radii r (L,); (L, 3) for (6,)."""
         q = np.asarray(q, dtype=float)
-        F = self.fk_frames(np.atleast_2d(q))
-        Fc = F[:, self._cap_frames]                       # (N, L, 4, 4)
-        R, t = Fc[..., :3, :3], Fc[..., :3, 3]
-        a = np.einsum("nlij,lj->nli", R, self._cap_p0) + t
-        b = np.einsum("nlij,lj->nli", R, self._cap_p1) + t
+        q2 = np.atleast_2d(q)
+        if q2.shape[-1] != 6:
+            raise ValueError(f"q: expected 6 joint values, got shape {q2.shape}")
+        cols = self._fk_columns(q2)
+        n, L = q2.shape[0], len(CAPSULES)
+        a = np.empty((n, L, 3))
+        b = np.empty((n, L, 3))
+        for li in range(L):
+            x, y, z, t = cols[self._cap_frames[li]]
+            for out, p in ((a, self._cap_p0[li]), (b, self._cap_p1[li])):
+                v = t.copy()
+                for col, pk in ((x, p[0]), (y, p[1]), (z, p[2])):
+                    if pk != 0.0:
+                        v += pk * col
+                out[:, li] = v
         if q.ndim == 1:
             return a[0], b[0], self.capsule_radii.copy()
         return a, b, self.capsule_radii.copy()
+
+    def fk_ee(self, q) -> np.ndarray:
+        """TCP position(s) in world: (N, 3) for (N, 6), (3,) for (6,)."""
+        q = np.asarray(q, dtype=float)
+        q2 = np.atleast_2d(q)
+        if q2.shape[-1] != 6:
+            raise ValueError(f"q: expected 6 joint values, got shape {q2.shape}")
+        _, _, z, t = self._fk_columns(q2)[6]
+        p = t + TOOL_LENGTH * z
+        return p[0].copy() if q.ndim == 1 else p
 
     # ------------------------------------------------------------------ Pinocchio
 
