@@ -1,0 +1,68 @@
+"""bench_sim: headless world + human speed and episode figures per scenario (table + JSON).
+
+Runs `run_episode` (the arm idle, the human model's defaults) for several seeds per scenario
+and reports simulation steps per second of wall time, completion time and the minimum
+hand-arm distance. A benchmark script, not a timed test: the figures depend on the machine.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="bench_sim", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenarios", default="default,cans12,cans24,two_humans",
+                    help="comma-separated scenario names or paths")
+    ap.add_argument("--seeds", type=int, default=10, help="episodes per scenario (seeds 0..N-1)")
+    ap.add_argument("--out", default=None, help="write the results as JSON here")
+    args = ap.parse_args(argv)
+
+    from hrc_prm.scenario import load_scenario
+    from hrc_sim.episode import run_episode
+
+    rows = []
+    for name in [s.strip() for s in args.scenarios.split(",") if s.strip()]:
+        scenario = load_scenario(name)
+        times, walls, steps, seps, done = [], [], 0, [], 0
+        for seed in range(args.seeds):
+            t0 = time.perf_counter()
+            ep = run_episode(scenario, seed=seed)
+            walls.append(time.perf_counter() - t0)
+            s = ep.summary
+            done += bool(s["done"])
+            if s["completion_time_s"] is not None:
+                times.append(s["completion_time_s"])
+            steps += round(s["elapsed_s"] / 0.01)
+            seps.append(s["min_separation_m"])
+        rows.append({
+            "scenario": scenario.name, "cans": len(scenario.cans), "humans": len(scenario.humans),
+            "episodes": args.seeds, "done": done,
+            "completion_time_mean_s": statistics.fmean(times) if times else None,
+            "completion_time_std_s": statistics.pstdev(times) if len(times) > 1 else 0.0,
+            "completion_time_min_s": min(times) if times else None,
+            "completion_time_max_s": max(times) if times else None,
+            "steps_per_s": steps / sum(walls),
+            "episode_wall_mean_s": statistics.fmean(walls),
+            "min_separation_m": min(seps),
+        })
+    print(f"{'scenario':<12}{'cans':>5}{'hum':>4}{'done':>6}{'completion s':>18}"
+          f"{'steps/s':>9}{'wall/ep s':>10}{'min sep m':>10}")
+    for r in rows:
+        ct = (f"{r['completion_time_mean_s']:.2f} +- {r['completion_time_std_s']:.2f}"
+              if r["completion_time_mean_s"] is not None else "n/a")
+        print(f"{r['scenario']:<12}{r['cans']:>5}{r['humans']:>4}{r['done']:>3}/{r['episodes']:<2}"
+              f"{ct:>18}{r['steps_per_s']:>9.0f}{r['episode_wall_mean_s']:>10.2f}"
+              f"{r['min_separation_m']:>10.3f}")
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps({"results": rows}, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
