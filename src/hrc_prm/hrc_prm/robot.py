@@ -165,6 +165,7 @@ class RobotModel:
         self.base_position = np.asarray(base_position, dtype=float).reshape(3)
         self.base_yaw = float(base_yaw)
         self.base_T = _yaw_matrix(self.base_position, self.base_yaw)
+        self._Rb, self._tb = self.base_T[:3, :3].copy(), self.base_T[:3, 3].copy()
         self.joint_lower = JOINT_LOWER.copy()
         self.joint_upper = JOINT_UPPER.copy()
         self.velocity_limits = VELOCITY_LIMITS.copy()
@@ -372,8 +373,11 @@ class RobotModel:
         return a, b, self.capsule_radii.copy()
 
     def fk_ee(self, q) -> np.ndarray:
-        """TCP position(s) in world: (N, 3) for (N, 6), (3,) for (6,)."""
+        """TCP position(s) in world: (N, 3) for (N, 6), (3,) for (6,). A single
+        configuration goes through Pinocchio (~3 us), a batch through the numpy chain."""
         q = np.asarray(q, dtype=float)
+        if q.shape == (6,):
+            return self.fk_pinocchio(q)
         q2 = np.atleast_2d(q)
         if q2.shape[-1] != 6:
             raise ValueError(f"q: expected 6 joint values, got shape {q2.shape}")
@@ -396,7 +400,7 @@ class RobotModel:
         pin, model, data, fid = self._pinocchio()
         pin.framesForwardKinematics(model, data, np.asarray(q, float).reshape(6))
         p = data.oMf[fid].translation
-        return self.base_T[:3, :3] @ p + self.base_T[:3, 3]
+        return self._Rb @ p + self._tb
 
     # ------------------------------------------------------------------ clearance
 
