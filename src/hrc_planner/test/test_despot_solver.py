@@ -85,14 +85,27 @@ def test_terminal_branches_have_no_children_and_exact_values():
 
 
 def test_pruning_gives_smaller_tree():
-    model = Tag()
+    """Same scenarios, same trial budget: the larger lambda, the smaller the
+    tree (each policy node costs lambda, so subtrees stop paying off)."""
+    model = RockSample()
     belief = model.initial_belief(np.random.default_rng(4), 1000)
-    sizes = {}
-    for lam in (0.0, 0.5):
-        res = Despot(model, DespotConfig(num_scenarios=100, pruning=lam)).search(
-            belief, np.random.default_rng(11), max_trials=60)
-        sizes[lam] = res.stats.belief_nodes
-    assert sizes[0.5] < sizes[0.0]
+    sizes = []
+    for lam in (0.0, 0.1, 1.0):
+        res = Despot(model, DespotConfig(num_scenarios=50, pruning=lam)).search(
+            belief, np.random.default_rng(11), max_trials=200)
+        sizes.append(res.stats.belief_nodes)
+    assert sizes[0] > sizes[1] > sizes[2]
+
+
+def test_pruning_converges_with_smaller_tree():
+    """Without a budget the search runs until the (regularized) gap closes;
+    with lambda > 0 that happens on a smaller tree."""
+    model = Tiger(horizon=6)
+    belief = model.initial_belief(np.random.default_rng(4), 1000)
+    stats = [Despot(model, DespotConfig(num_scenarios=50, pruning=lam)).search(
+        belief, np.random.default_rng(11)).stats for lam in (0.0, 1.0)]
+    assert all(st.stop_reason == 'no_gap' for st in stats)
+    assert stats[1].belief_nodes < stats[0].belief_nodes
 
 
 def test_pruning_scenarios_identical():
@@ -130,3 +143,35 @@ def test_weighted_particles_sampled_by_weight():
     solver = Despot(model, DespotConfig(num_scenarios=300))
     solver.search(particles, np.random.default_rng(0), weights=[0.0, 1.0, 0.0], max_trials=0)
     assert (solver.scenario_states[:, 0] == 1).all()
+
+
+def test_fused_tag_rollout_equals_generic_rollout():
+    """Tag's fused rollout is an optimization only: same values as the
+    solver's generic default-policy rollout, for one and several groups."""
+    model = Tag()
+    solver = Despot(model, DespotConfig(num_scenarios=300))
+    solver.search(model.initial_belief(np.random.default_rng(0), 2000), np.random.default_rng(1),
+                  max_trials=0)
+    states = solver.scenario_states
+    scen = np.arange(300)
+    for groups, n_groups in ((np.zeros(300, np.int64), 1),
+                             (np.sort(np.random.default_rng(2).integers(0, 5, 300)), 5)):
+        for depth in (0, 7, 89):
+            generic, _ = solver._rollout(states, scen, groups, n_groups, depth)
+            fused = model.rollout(states, solver._randoms_by_depth[depth:90, scen], groups, n_groups)
+            assert np.allclose(generic, fused * model.discount ** depth, rtol=0, atol=1e-9)
+
+
+def test_lazy_rollouts_keep_bounds_valid_and_same_root_choice_set():
+    """Lazy rollouts change only when children's lower bounds are computed:
+    at the root every action has its rollout value, bounds stay ordered."""
+    model = Tag()
+    belief = model.initial_belief(np.random.default_rng(3), 1000)
+    for lazy in (True, False):
+        solver = Despot(model, DespotConfig(num_scenarios=100, lazy_rollouts=lazy))
+        res = solver.search(belief, np.random.default_rng(5), max_trials=20)
+        q0 = solver.v_q0[0]
+        assert all(np.isfinite(solver.q_L[q0:q0 + 5]))
+        assert res.stats.root_lower <= res.stats.root_upper
+        for v in range(len(solver.v_L)):
+            assert solver.v_L[v] <= solver.v_U[v] + 1e-9

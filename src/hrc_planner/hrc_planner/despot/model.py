@@ -40,6 +40,15 @@ class Model:
     #: default-policy rollouts.
     lower_bound = None
 
+    #: Optional ``rollout(states, randoms, groups, n_groups) -> (n_groups,)``:
+    #: a fused, faster equivalent of the solver's default-policy rollout.
+    #: ``randoms`` is (T, n): row t holds each scenario's random number for
+    #: the t-th rollout step; the result is, per group, the sum over its
+    #: scenarios of sum_t gamma^t r_t following :meth:`default_action` with
+    #: terminal scenarios dropped.  It must give what the generic rollout
+    #: gives (tests compare the two); the solver applies gamma^depth.
+    rollout = None
+
     #: Optional ``obs_probability(next_states, action, obs) -> (K,)``: the
     #: likelihood of observation code ``obs`` after ``action`` led to each of
     #: ``next_states``.  When set, the particle belief *weights* particles by

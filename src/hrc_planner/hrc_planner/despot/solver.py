@@ -46,6 +46,12 @@ class DespotConfig:
     #: suspend the cyclic garbage collector during a search: the tree makes
     #: many small lists, and a full collection in mid-search costs milliseconds
     disable_gc: bool = True
+    #: compute the default-policy rollouts of an action's children only when
+    #: a trial first takes that action (until then their lower bound is
+    #: -inf, which is valid and never selected); the root is always expanded
+    #: in full so the returned action compares every action's rollout value.
+    #: Only affects models without an analytic ``lower_bound``.
+    lazy_rollouts: bool = True
 
 
 @dataclass
@@ -56,6 +62,8 @@ class SearchStats:
     belief_nodes: int = 0
     action_nodes: int = 0
     expanded: int = 0
+    #: lazy action nodes whose children got their rollouts
+    refined: int = 0
     max_depth: int = 0
     root_lower: float = 0.0
     root_upper: float = 0.0
@@ -96,6 +104,8 @@ class Despot:
         self.gamma = float(model.discount)
         self._batched = bool(getattr(model, 'batched_actions', False))
         self._lower_fn = getattr(model, 'lower_bound', None)
+        self._lazy = self.config.lazy_rollouts and self._lower_fn is None
+        self._fused_rollout = getattr(model, 'rollout', None)
         depth = self.config.search_depth
         self._disc = self.gamma ** np.arange(depth + 2, dtype=np.float64)
         self._disc_list = self._disc.tolist()
@@ -192,6 +202,7 @@ class Despot:
         self.q_l = []
         self.q_u = []
         self.q_children = []  # list of belief node ids
+        self.q_lazy = []      # children's rollouts not computed yet
 
     def _add_vnode(self, parent, depth, weight, scen, states, lower, upper):
         vid = len(self.v_depth)
@@ -215,6 +226,13 @@ class Despot:
         if self._lower_fn is not None:
             vals = np.asarray(self._lower_fn(states), dtype=np.float64) * (self._disc_list[depth] / K)
             return np.bincount(groups, weights=vals, minlength=n_groups), None
+        if self._fused_rollout is not None:
+            D = self.config.search_depth
+            if depth >= D:
+                return np.zeros(n_groups), None
+            rnd = self._randoms_by_depth[depth:D, scen]
+            sums = np.asarray(self._fused_rollout(states, rnd, groups, n_groups), dtype=np.float64)
+            return sums * (self._disc_list[depth] / K), None
         sums, first = self._rollout(states, scen, groups, n_groups, depth)
         return sums / K, first
 
@@ -271,8 +289,9 @@ class Despot:
             term[m] = t
         return nxt, rew, obs, term
 
-    def _expand(self, v):
-        """Create the action nodes of leaf v and their observation children."""
+    def _expand(self, v, eager=False):
+        """Create the action nodes of leaf v and their observation children
+        (with lazy rollouts, children lower bounds wait for ``_refine``)."""
         model = self.model
         K = self.config.num_scenarios
         lam = self.config.pruning
@@ -319,8 +338,12 @@ class Despot:
             child_q = ak[order][starts].tolist()
             up = np.asarray(model.upper_bound(nk), dtype=np.float64)
             child_up = (np.bincount(labels, weights=up, minlength=G) * (self._disc_list[d + 1] / K))
-            child_lo, _ = self._initial_lower(nk, sk, labels, G, d + 1)
-            child_up = np.maximum(child_up, child_lo)
+            lazy = self._lazy and not eager
+            if lazy:
+                child_lo = np.full(G, -np.inf)
+            else:
+                child_lo, _ = self._initial_lower(nk, sk, labels, G, d + 1)
+                child_up = np.maximum(child_up, child_lo)
             counts = (ends - starts) / K
             child_lo_l = child_lo.tolist()
             child_up_l = child_up.tolist()
@@ -351,7 +374,36 @@ class Despot:
             self.q_l.append(r - lam + sumL[ai])
             self.q_u.append(r - lam + sumU[ai])
             self.q_children.append(q_children[ai])
+            self.q_lazy.append(bool(q_children[ai]) and self._lazy and not eager)
         self._update_vnode(v)
+
+    def _refine(self, q):
+        """Roll out the default policy from the children of lazy action node q."""
+        children = self.q_children[q]
+        d = self.v_depth[children[0]]
+        sizes = [len(self.v_scen[c]) for c in children]
+        scen = np.concatenate([self.v_scen[c] for c in children])
+        states = np.concatenate([self.v_states[c] for c in children])
+        labels = np.repeat(np.arange(len(children)), sizes)
+        lo, _ = self._initial_lower(states, scen, labels, len(children), d)
+        lam = self.config.pruning
+        r = self.q_R[q]
+        sl = su = sU = 0.0
+        for c, l0 in zip(children, lo.tolist()):
+            self.v_L[c] = self.v_l[c] = self.v_l0[c] = l0
+            if self.v_U[c] < l0:
+                self.v_U[c] = l0
+            if self.v_u[c] < l0:
+                self.v_u[c] = l0
+            sl += l0
+            su += self.v_u[c]
+            sU += self.v_U[c]
+        self.q_L[q] = r + sl
+        self.q_l[q] = r - lam + sl
+        self.q_U[q] = r + sU
+        self.q_u[q] = r - lam + su
+        self.q_lazy[q] = False
+        self._update_vnode(self.q_parent[q])
 
     def _update_vnode(self, v):
         q0 = self.v_q0[v]
@@ -394,7 +446,7 @@ class Despot:
         xi = cfg.xi
         tol = cfg.gap_tolerance
         v_u, v_l, v_w, v_q0, v_depth = self.v_u, self.v_l, self.v_weight, self.v_q0, self.v_depth
-        q_u, q_children, q_parent = self.q_u, self.q_children, self.q_parent
+        q_u, q_children, q_parent, q_lazy = self.q_u, self.q_children, self.q_parent, self.q_lazy
         A = self.actions.size
         perf = time.perf_counter
         deadline = None if time_budget is None else t0 + time_budget
@@ -417,7 +469,7 @@ class Despot:
                     if deadline is not None and n_exp and perf() + expand_cost > deadline:
                         break
                     te = perf()
-                    self._expand(v)
+                    self._expand(v, eager=(v == 0))
                     n_exp += 1
                     expand_cost += (perf() - te - expand_cost) / n_exp
                 q0 = v_q0[v]
@@ -431,6 +483,14 @@ class Despot:
                 if not ch:
                     path.append(best_q)
                     break
+                if q_lazy[best_q]:
+                    if deadline is not None and perf() + expand_cost > deadline:
+                        break
+                    te = perf()
+                    self._refine(best_q)
+                    n_exp += 1
+                    stats.refined += 1
+                    expand_cost += (perf() - te - expand_cost) / n_exp
                 best_c = -1
                 best_e = -np.inf
                 for c in ch:
@@ -449,7 +509,7 @@ class Despot:
                 self._update_vnode(q_parent[q])
             trials += 1
             stats.trials = trials
-            stats.expanded = n_exp
+            stats.expanded = n_exp - stats.refined
 
     def _best_root_action(self, root_default, stats):
         """Best regularized lower bound at the root; the default policy's

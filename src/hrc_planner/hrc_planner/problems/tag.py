@@ -52,6 +52,7 @@ class Tag(Model):
         self._sp_bound_pair = self._sp_bound.reshape(-1)
         self._policy = self._mdp_policy()
         self._build_step_tables()
+        self._build_rollout_tables()
 
     def _build_opponent(self, index):
         """Cumulative distribution of the opponent's next cell per (robot, opponent)."""
@@ -105,6 +106,51 @@ class Tag(Model):
         opp_next = self._opp5.reshape(nc * nc, 5)[np.repeat(pairs, 5)]     # (pa, bucket)
         self._next_pair = (nrob[:, None] * nc + opp_next).reshape(-1)
         self._obs_pair = np.where(rob == opp, self.SAME, rob).astype(np.int64)
+
+    def _build_rollout_tables(self):
+        """Step tables with one extra absorbing pair code (caught opponents),
+        so fused rollouts never compact their arrays."""
+        nc2 = self.num_cells * self.num_cells
+        absorb = nc2
+        nxt = self._next_pair.reshape(nc2 * 5, 5).copy()
+        nxt[self._caught_pa] = absorb
+        self._roll_next = np.concatenate((nxt.reshape(-1), np.full(25, absorb)))
+        self._roll_reward = np.concatenate((self._reward_pa, np.zeros(5)))
+        self._roll_policy = np.concatenate((self._policy, [0]))
+        self._roll_disc = self.discount ** np.arange(200)
+
+    def rollout(self, states, randoms, groups, n_groups):
+        """MODE-MDP rollouts of all groups at once (see Model.rollout)."""
+        T, n = randoms.shape
+        nc2 = self.num_cells * self.num_cells
+        width = nc2 + 1
+        p = states[:, 0].copy()
+        buckets = (randoms * 5.0).astype(np.int64)
+        pa_hist = np.empty((T, n), dtype=np.int64)
+        nxt_tab, pol = self._roll_next, self._roll_policy
+        single = n_groups == 1
+        if not single:
+            goff = groups * width
+            size = n_groups * width
+        used = T
+        for t in range(T):
+            if single:
+                counts = np.bincount(p, minlength=width)
+                counts[nc2] = -1
+                pa = p * 5 + pol[counts.argmax()]
+            else:
+                counts = np.bincount(goff + p, minlength=size).reshape(n_groups, width)
+                counts[:, nc2] = -1
+                pa = p * 5 + pol[counts.argmax(axis=1)][groups]
+            pa_hist[t] = pa
+            p = nxt_tab[pa * 5 + buckets[t]]
+            if t % 8 == 7 and (p == nc2).all():
+                used = t + 1
+                break
+        if T > len(self._roll_disc):
+            self._roll_disc = self.discount ** np.arange(T)
+        vals = self._roll_disc[:used] @ self._roll_reward[pa_hist[:used]]
+        return np.bincount(groups, weights=vals, minlength=n_groups)
 
     def _shortest_paths(self):
         nc = self.num_cells
