@@ -46,6 +46,8 @@ def time_updates(n_goals: int = 24, n_points: int = 20000, seed: int = 0) -> dic
         t0 = clock()
         est.update(0.1 * (i + 1), q)
         per[i] = clock() - t0
+    # The mean is the conservative figure: on a shared machine preempted calls inflate it;
+    # the median is the cost of an uninterrupted call.
     return {"goals": n_goals, "updates": n_points, "mean_us": float(per.mean() / 1e3),
             "p50_us": float(np.percentile(per, 50) / 1e3),
             "p99_us": float(np.percentile(per, 99) / 1e3)}
@@ -113,7 +115,8 @@ def main(argv=None) -> int:
         "log_loss_direction": ms["direction"]["log_loss"],
         "half_path_accuracy_nearest": ms["nearest"]["half_path_accuracy"],
         "half_path_accuracy_direction": ms["direction"]["half_path_accuracy"],
-        "update_us": tm["mean_us"], "update_us_p99": tm["p99_us"], "update_goals": tm["goals"],
+        "update_us": tm["mean_us"], "update_us_p50": tm["p50_us"], "update_us_p99": tm["p99_us"],
+        "update_goals": tm["goals"],
         "beta": params.beta,
     }
     print(json.dumps(summary))
