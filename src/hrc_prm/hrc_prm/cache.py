@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .robot import RobotModel
-from .roadmap import FORMAT_VERSION, Roadmap, build_hash, build_roadmap
+from .roadmap import FORMAT_VERSION, Roadmap, build_hash, build_params, build_roadmap
 from .scenario import Scenario, load_scenario
 
 __all__ = ["CacheError", "default_cache_dir", "cache_path", "save_roadmap", "load_roadmap",
@@ -102,9 +102,7 @@ def load_or_build(scenario, robot: RobotModel | None = None, n_prm: int = 1000, 
     say = log or (lambda *a, **kw: None)
     scenario = load_scenario(scenario) if not isinstance(scenario, Scenario) else scenario
     robot = robot or RobotModel.for_scenario(scenario)
-    params = {"n_prm": int(n_prm), "k": int(k), "seed": int(seed), "approach": "top",
-              "min_step": 1e-3}
-    h = build_hash(scenario, robot, params)
+    h = build_hash(scenario, robot, build_params(n_prm, k, seed))
     path = cache_path(scenario, n_prm, k, seed, cache_dir)
     reason = "forced" if force else None
     if not force:

@@ -27,6 +27,7 @@ from .robot import RobotModel
 from .scenario import Scenario, scenario_digest
 
 __all__ = ["Roadmap", "RoadmapError", "build_roadmap", "load_or_build", "build_hash",
+           "build_params",
            "FORMAT_VERSION"]
 
 FORMAT_VERSION = 1
@@ -138,6 +139,13 @@ class Roadmap:
         return G
 
 
+def build_params(n_prm: int, k: int, seed: int, approach: str = "top",
+                 min_step: float = DEFAULT_MIN_STEP) -> dict:
+    """The build parameters that enter the cache hash."""
+    return {"n_prm": int(n_prm), "k": int(k), "seed": int(seed), "approach": approach,
+            "min_step": float(min_step)}
+
+
 def build_hash(scenario: Scenario, robot: RobotModel, params: dict) -> str:
     """Cache key: scenario content, robot model and build parameters."""
     blob = json.dumps({"scenario": scenario_digest(scenario), "robot": robot.model_digest(),
@@ -167,8 +175,7 @@ def build_roadmap(scenario: Scenario, robot: RobotModel | None = None, n_prm: in
     if k < 1:
         raise ValueError(f"k: must be >= 1, got {k}")
     robot = robot or RobotModel.for_scenario(scenario)
-    params = {"n_prm": int(n_prm), "k": int(k), "seed": int(seed), "approach": approach,
-              "min_step": float(min_step)}
+    params = build_params(n_prm, k, seed, approach, min_step)
     t0 = time.perf_counter()
     timings = {}
     cm = ClearanceModel(robot, scenario)

@@ -7,9 +7,9 @@ real UR5e controller. The end effector is a short parallel gripper: the tool cen
 (TCP) sits ``TOOL_LENGTH`` = 0.15 m along the flange z axis, between the fingertips.
 
 Two FK paths that agree to ~1e-12 m (tested, and both against pybullet): Pinocchio on the
-generated URDF (``fk_pinocchio``, one configuration at a time, also used by IK) and a batched
-numpy DH chain (``fk_frames``/``fk_ee``/``link_capsules``), which is what the roadmap uses
-because it evaluates ~10^5 configurations per call.
+generated URDF (``fk_pinocchio``; also ``fk_ee`` of a single configuration, and IK) and a
+batched numpy DH chain (``fk_frames``, ``fk_ee`` of (N, 6), ``link_capsules``), which the
+roadmap uses because it evaluates ~10^4-10^5 configurations per batch.
 
 Collision geometry. Each link is one or more capsules (segment + radius) fitted around the
 UR5e's housings; the gripper is a capsule ending 0.02 m short of the TCP. In the URDF every
@@ -424,11 +424,17 @@ class RobotModel:
         return float(d[0]) if q.ndim == 1 else d
 
     def distance_to_sphere(self, q, centers, radius: float):
-        """Clearance (m) of the whole arm (base included) to spheres, one centre per
-        configuration ((N, 3)) or one shared centre ((3,)): (N,) or float."""
+        """Clearance (m) of the whole arm (base included) to spheres of ``radius``.
+
+        q (N, 6) with centers (N, 3) (one per configuration) or (3,) (shared): (N,).
+        q (6,) with centers (3,): float; with centers (M, 3): (M,), one arm pose against M
+        spheres (e.g. every hand)."""
         q = np.asarray(q, float)
-        a, b, r = self.link_capsules(np.atleast_2d(q))
         c = np.asarray(centers, float)
+        a, b, r = self.link_capsules(np.atleast_2d(q))
+        if q.ndim == 1 and c.ndim == 2:
+            d = segment_point_distance(a[0][None], b[0][None], c[:, None, :]) - r[None, :]
+            return d.min(axis=1) - radius
         c = c[None, None, :] if c.ndim == 1 else c[:, None, :]
         d = (segment_point_distance(a, b, c) - r[None, :]).min(axis=1) - radius
         return float(d[0]) if q.ndim == 1 else d

@@ -133,6 +133,8 @@ def test_distance_to_sphere(robot):
     C = np.stack([p + [0, 1.0, 0], p + [0, 2.0, 0], p])
     dd = robot.distance_to_sphere(Q, C, 0.05)
     assert dd[0] < dd[1] and dd[2] < 0
+    one_pose = robot.distance_to_sphere(robot.home, C, 0.05)      # one arm, three spheres
+    np.testing.assert_allclose(one_pose, dd)
 
 
 def test_scene_distance_exclude_and_batch(robot, scen):
