@@ -62,9 +62,13 @@ def test_world_and_human_clear_the_default_table(ros_graph):
     assert final.total == 6 and not final.remaining_ids
     assert sorted(final.taken_ids) == [f"can_{i}" for i in range(6)]
     assert set(final.taken_by) == {"human"}
-    # the latched scene ends empty; the human said what it went for
+    # the latched scene ends empty; the human said what it went for (its first goals may
+    # predate discovery of this test node: the true goal is latched with depth 1)
     scene.wait_for(lambda ms: ms and not ms[-1].objects, timeout=5)
-    assert {m.goal_id for m in goals.messages} >= set(final.taken_ids)
+    seen = {m.goal_id for m in goals.messages} - {""}
+    assert seen and seen <= set(final.taken_ids)
+    # after carrying the last can to the drop-off the human has nothing left to do
+    goals.wait_for(lambda ms: ms[-1].phase == HumanGoal.IDLE and ms[-1].goal_id == "", timeout=10)
     home = RobotModel().home
     assert all(np.allclose(m.position, home, atol=1e-9) for m in joints.messages), \
         "the idle arm holds its home pose"
