@@ -56,8 +56,8 @@ def run_episode(scenario, seed: int = 0, human_params: HumanParams | None = None
             if trace_rate_hz > 0 and world.elapsed + 1e-9 >= next_trace:
                 trace.append(trace_line(world))
                 next_trace += 1.0 / trace_rate_hz
-        if trace_rate_hz > 0:
-            trace.append(trace_line(world))
+        if trace_rate_hz > 0 and trace[-1]["t"] != round(world.elapsed, 4):
+            trace.append(trace_line(world))  # the final state, unless just recorded
         summary = world.summary()
     summary["seed"] = seed
     summary["humans"] = {m.human_id: {"collected": m.collected, "switches": m.switches,

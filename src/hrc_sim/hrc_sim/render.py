@@ -56,7 +56,7 @@ def write_video(frames: Iterable[np.ndarray], out: str | Path, fps: float) -> in
         writer = imageio.get_writer(out, mode="I", duration=1.0 / fps, loop=0)
     elif out.suffix.lower() in (".mp4", ".m4v", ".mov"):
         writer = imageio.get_writer(out, fps=fps, codec="libx264", quality=6,
-                                    macro_block_size=8)
+                                    macro_block_size=2)  # even sizes suffice for yuv420p
     else:
         raise ValueError(f"{out}: use a .gif or .mp4 file name")
     with writer:
