@@ -78,7 +78,10 @@ class HumanModel:
         self.dropoff = _point(dropoff, "dropoff")
         self.goals = {str(k): _point(v, f"goal {k}") for k, v in goals.items()}
         self.seed = int(seed)
-        self._rng = np.random.default_rng(self.seed)
+        # Separate streams: the order of goals does not depend on the noise or the step size.
+        goal_ss, noise_ss = np.random.SeedSequence(self.seed).spawn(2)
+        self._rng = np.random.default_rng(goal_ss)
+        self._noise_rng = np.random.default_rng(noise_ss)
         self.position = self.start.copy()
         self.phase = IDLE
         self.goal_id = ""
@@ -214,7 +217,7 @@ class HumanModel:
         used = min(budget, t_needed)
         self.position = self.position + delta / dist * p.speed * used
         if p.noise > 0:
-            self.position = self.position + self._rng.normal(0.0, p.noise * np.sqrt(used), 3)
+            self.position = self.position + self._noise_rng.normal(0.0, p.noise * np.sqrt(used), 3)
         return budget - used
 
 

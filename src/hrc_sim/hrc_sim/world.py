@@ -104,7 +104,9 @@ class World:
                              for c in scenario.cans}
         self.human_ids = [h.id for h in scenario.humans]
         self.hands = {h.id: np.asarray(h.start, dtype=float).copy() for h in scenario.humans}
-        self._dwell_steps = max(1, int(round(self.params.hand_grasp_dwell / self.dt)))
+        # samples spanning the dwell (n steps apart = n + 1 samples); at least two, so even a
+        # coarse dt checks that the hand stopped
+        self._dwell_steps = max(2, int(round(self.params.hand_grasp_dwell / self.dt)) + 1)
         self._hand_history = {h: deque(maxlen=self._dwell_steps) for h in self.hands}
         self._remaining = [c.id for c in sorted(scenario.cans, key=lambda c: _id_key(c.id))]
         self.total = len(self._remaining)
@@ -407,8 +409,9 @@ class World:
         return {
             "scenario": self.scenario.name,
             "done": self.done,
-            "completion_time_s": self.completion_time,
-            "elapsed_s": self.elapsed,
+            "completion_time_s": None if self.completion_time is None
+            else round(self.completion_time, 9),
+            "elapsed_s": round(self.elapsed, 9),
             "total": self.total,
             "remaining": self.remaining,
             "taken": [{"id": c, "by": a} for c, a in self.taken],

@@ -9,7 +9,7 @@ from hrc_prm.scenario import can_grasp_point, load_scenario
 from hrc_sim.episode import run_episode
 from hrc_sim.human import HumanParams
 from hrc_sim.trajectory import TrajectoryError
-from hrc_sim.world import CONTACT, REJECTED_INPUT, SEPARATION_VIOLATION, World
+from hrc_sim.world import CONTACT, REJECTED_INPUT, SEPARATION_VIOLATION, World, WorldParams
 
 FAST = HumanParams(speed=1.5, noise=0.01, linger=0.2, drop_pause=0.05)
 
@@ -160,7 +160,7 @@ def test_a_hand_takes_a_can_only_when_it_rests_there(scenario, world):
         world.set_hand("human", (x, g[1], g[2] + 0.01))
         world.step()
     assert "can_4" in world.remaining
-    for _ in range(int(0.1 / world.dt) - 1):
+    for _ in range(int(round(0.1 / world.dt))):  # 0.09 s between the first and last sample
         world.set_hand("human", g + [0.0, 0.0, 0.01])
         world.step()
     assert "can_4" in world.remaining, "not before the dwell time"
@@ -212,6 +212,18 @@ def test_human_alone_clears_the_default_table_and_same_seed_same_episode(scenari
     assert [t["id"] for t in a.summary["taken"]] != [t["id"] for t in c.summary["taken"]] \
         or a.trace != c.trace
     assert a.summary["safety_events"]["contacts"] == 0
+
+
+def test_the_order_of_cans_depends_on_the_seed_not_on_dt_or_noise(scenario):
+    def order(dt, noise):
+        ep = run_episode(scenario, seed=4, world_params=WorldParams(dt=dt),
+                         human_params=HumanParams(speed=1.5, noise=noise, linger=0.2))
+        return [t["id"] for t in ep.summary["taken"]], ep.summary["completion_time_s"]
+    base, t_base = order(0.01, 0.01)
+    for dt, noise in ((0.05, 0.01), (0.01, 0.0), (0.1, 0.03)):
+        o, t = order(dt, noise)
+        assert o == base
+        assert t == pytest.approx(t_base, abs=1.0)
 
 
 def test_two_humans_share_the_table():
