@@ -4,10 +4,13 @@
   ros__parameters:
     # Humans to track: hand on /<id>/hand, belief on /<id>/goal_belief.
     human_ids: ["human"]
-    # MaxEnt IOC rationality, 1/m. Fitted by maximum likelihood with calibrate_belief on
-    # hrc_sim's human core (default/cans12/cans24, training seeds 1000+); equals
-    # hrc_belief.goal_inference.DEFAULT_BETA.
-    beta: 4700.0
+    # MaxEnt IOC rationality, 1/m, at the reference hand noise noise_ref. Fitted by maximum
+    # likelihood with calibrate_belief on hrc_sim's human core (default/cans12/cans24,
+    # training seeds 1000+); equals hrc_belief.goal_inference.DEFAULT_BETA.
+    beta: 4900.0
+    adapt_to_noise: true      # scale beta by (noise_ref / estimated hand noise)^2
+    noise_ref: 0.01           # m/sqrt(s): the hand noise beta was fitted at (hrc_sim's default)
+    noise_gain: 0.05          # weight of one sample in the running noise estimate
     # Reset rules (see the README). rest_speed/rest_time_s/turn_cos chosen by the same fit.
     rest_speed: 0.15          # m/s: a slower step is "still"
     rest_time_s: 0.1          # still this long => new reach at the rest point

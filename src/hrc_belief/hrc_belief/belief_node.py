@@ -81,7 +81,9 @@ def _make_node_class():
                 beta=float(g("beta")), rest_speed=float(g("rest_speed")),
                 rest_time_s=float(g("rest_time_s")), turn_cos=float(g("turn_cos")),
                 min_reach_m=float(g("min_reach_m")), grasp_radius_m=float(g("grasp_radius_m")),
-                stale_timeout_s=float(g("stale_timeout_s")), decay_tau_s=float(g("decay_tau_s")))
+                stale_timeout_s=float(g("stale_timeout_s")), decay_tau_s=float(g("decay_tau_s")),
+                adapt_to_noise=bool(g("adapt_to_noise")), noise_ref=float(g("noise_ref")),
+                noise_gain=float(g("noise_gain")))
             self.frame_id = str(g("frame_id"))
             self.margin = float(g("workspace_margin_m"))
             self.height = float(g("workspace_height_m"))
@@ -241,6 +243,8 @@ def _make_node_class():
                           "points_before_scene": self.before_scene,
                           "bad_scene_objects": self.bad_scene_objects,
                           "goals": len(est.goal_ids),
+                          "noise_estimate": f"{est.noise_estimate:.4f}",
+                          "beta_effective": f"{est.beta_effective:.1f}",
                           **{f"resets_{r}": n for r, n in est.reset_counts.items()},
                           "hand_age_s": "" if age is None else f"{age:.3f}"}
                 st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]

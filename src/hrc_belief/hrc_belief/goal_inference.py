@@ -42,7 +42,10 @@ import numpy as np
 
 # Fitted by maximum likelihood on simulated reaches (`calibrate_belief`, see the README); the
 # node's default in config/belief_tracker.yaml is the same number (a test checks it).
-DEFAULT_BETA = 4700.0
+DEFAULT_BETA = 4900.0
+
+# -E[ln(chi2_3 / 3)] = -(digamma(3/2) + ln(2/3)): turns a mean of log samples into ln sigma^2.
+_LOG_CHI2_3_BIAS = 0.3689
 
 RESET_REASONS = ("start", "grasp", "target_removed", "rest", "turn", "gap", "manual")
 
@@ -59,17 +62,22 @@ class InferenceParams:
     grasp_radius_m: float = 0.15        # a removed goal this close to the last point was grasped
     stale_timeout_s: float = 0.5        # silence longer than this: stale (decay) / new reach
     decay_tau_s: float = 1.0            # time constant of the decay toward the prior
+    adapt_to_noise: bool = True         # scale beta by (noise_ref / estimated hand noise)^2
+    noise_ref: float = 0.01             # m/sqrt(s): the hand noise beta was fitted at
+    noise_gain: float = 0.05            # weight of one sample in the running noise estimate
 
     def __post_init__(self):
         for name in ("beta", "rest_speed", "rest_time_s", "min_reach_m",
-                     "grasp_radius_m", "stale_timeout_s", "decay_tau_s"):
+                     "grasp_radius_m", "stale_timeout_s", "decay_tau_s", "noise_ref",
+                     "noise_gain"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"InferenceParams.{name} must be finite and >= 0, got {value}")
         if not (math.isfinite(self.turn_cos) and -1.0 <= self.turn_cos <= 1.0):
             raise ValueError(f"InferenceParams.turn_cos must be in [-1, 1], got {self.turn_cos}")
-        if self.decay_tau_s <= 0.0:
-            raise ValueError("InferenceParams.decay_tau_s must be > 0")
+        if self.decay_tau_s <= 0.0 or self.noise_ref <= 0.0 or not 0.0 < self.noise_gain <= 1.0:
+            raise ValueError("InferenceParams: decay_tau_s and noise_ref must be > 0, "
+                             "noise_gain in (0, 1]")
 
     def with_(self, **changes) -> "InferenceParams":
         return replace(self, **changes)
@@ -107,6 +115,10 @@ class GoalInference:
         self.reset_counts = {r: 0 for r in RESET_REASONS}
         self._rest_since: float | None = None
         self._rest_restarted = False
+        self._noise_var = self.params.noise_ref ** 2    # running estimate, (m/sqrt(s))^2
+        self._noise_samples = 0
+        self._prev_step: tuple | None = None            # (dt, sx, sy, sz) of the last moving step
+        self._beta = self.params.beta                   # effective beta
         if prior:
             self.set_prior(prior)
         self.set_goals(goal_ids, goals)
@@ -172,7 +184,7 @@ class GoalInference:
             self._excess = np.zeros(len(self.goal_ids))
         else:
             self._excess = self._dist(self.p_last) - self._d0
-        self._probs = _log_normalise(self._log_prior - self.params.beta * self._excess)
+        self._probs = _log_normalise(self._log_prior - self._beta * self._excess)
 
     def _start_reach(self, t: float | None, p: np.ndarray | None, reason: str) -> None:
         self.p0 = None if p is None else np.array(p, dtype=float)
@@ -218,10 +230,42 @@ class GoalInference:
         self.t_last, self.p_last = t, pt
         self.points_in_reach += 1
         if self._motion_reset(t, x, y, z, t_prev, qx, qy, qz) is not None:
+            self._prev_step = None
             return self._probs
+        if prm.adapt_to_noise:
+            self._track_noise(t - t_prev, x - qx, y - qy, z - qz)
         self._excess = self._dist(pt) - self._d0
-        self._probs = _log_normalise(self._log_prior - prm.beta * self._excess)
+        self._probs = _log_normalise(self._log_prior - self._beta * self._excess)
         return self._probs
+
+    def _track_noise(self, dt: float, sx: float, sy: float, sz: float) -> None:
+        """Running estimate of the hand's noise from consecutive moving steps.
+
+        For a straight reach with Wiener noise of intensity sigma, two consecutive steps
+        differ by the difference of two noise increments: E|s_k - s_{k-1}|^2 =
+        3 sigma^2 (dt_k + dt_{k-1}). The ML beta scales as 1/sigma^2 (the spread of
+        |g - p_t| - |g - p_0| among equally good goals grows with sigma^2), so beta is
+        scaled by (noise_ref / sigma)^2, clamped to [1/400, 4]. The running mean is taken of
+        log(sample) (plus the chi-square(3) bias, 0.3689), so that one turn or stop moves it
+        only by a bounded amount; still steps are skipped (a resting hand carries no
+        information about its noise while moving).
+        """
+        prm = self.params
+        if math.sqrt(sx * sx + sy * sy + sz * sz) < prm.rest_speed * dt:
+            self._prev_step = None
+            return
+        prev = self._prev_step
+        self._prev_step = (dt, sx, sy, sz)
+        if prev is None:
+            return
+        pdt, px, py, pz = prev
+        sample = ((sx - px) ** 2 + (sy - py) ** 2 + (sz - pz) ** 2) / (3.0 * (dt + pdt))
+        self._noise_samples += 1        # the reference counts as one sample: 1/n gain first
+        gain = max(prm.noise_gain, 1.0 / (self._noise_samples + 1))
+        log_var = math.log(self._noise_var)
+        log_var += gain * (math.log(max(sample, 1e-12)) + _LOG_CHI2_3_BIAS - log_var)
+        self._noise_var = var = math.exp(log_var)
+        self._beta = prm.beta * min(max(prm.noise_ref ** 2 / var, 1.0 / 400.0), 4.0)
 
     def _motion_reset(self, t: float, x: float, y: float, z: float, t_prev: float,
                       qx: float, qy: float, qz: float) -> str | None:
@@ -272,6 +316,16 @@ class GoalInference:
 
     def most_likely(self) -> str | None:
         return self.goal_ids[int(np.argmax(self._probs))] if self.goal_ids else None
+
+    @property
+    def beta_effective(self) -> float:
+        """The beta in use: params.beta, scaled to the estimated hand noise if adapting."""
+        return self._beta
+
+    @property
+    def noise_estimate(self) -> float:
+        """Estimated hand noise intensity, m/sqrt(s) (noise_ref until the hand has moved)."""
+        return math.sqrt(self._noise_var)
 
     def cost(self) -> np.ndarray:
         """The paper's C per goal: travelled length + |g - p_t| - |g - p_0| (metres)."""

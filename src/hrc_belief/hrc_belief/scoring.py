@@ -83,7 +83,8 @@ def replay(episodes, params: InferenceParams, window_s: float = 0.3) -> Scored:
             to_goal = g - p
             denom = np.linalg.norm(v) * np.maximum(np.linalg.norm(to_goal, axis=1), 1e-9)
             cos = (to_goal @ v) / denom if np.linalg.norm(v) > 1e-9 else np.zeros(len(g))
-            out.features["ioc"].append(-est._excess.copy())
+            # k = beta at the reference noise; the tracker's own noise scaling is in F
+            out.features["ioc"].append(-est._excess * (est.beta_effective / est.params.beta))
             out.features["nearest"].append(-dist)
             out.features["direction"].append(cos)
             out.mask.append(np.ones(len(g), dtype=bool))

@@ -16,7 +16,7 @@ def line(p, q, n):
 
 
 def test_straight_at_one_of_two_goals_rises_monotonically_toward_one():
-    est = GoalInference(InferenceParams(beta=50.0), *TWO)
+    est = GoalInference(InferenceParams(beta=50.0, adapt_to_noise=False), *TWO)
     start = np.array([1.2, 0.0, 0.9])
     probs = []
     for k, p in enumerate(line(start, TWO[1][1], 14)[:-1]):
@@ -208,5 +208,22 @@ def test_shipped_default_matches_the_node_config():
     p = InferenceParams()
     assert d["beta"] == DEFAULT_BETA == p.beta
     for name in ("rest_speed", "rest_time_s", "turn_cos", "min_reach_m", "grasp_radius_m",
-                 "stale_timeout_s", "decay_tau_s"):
+                 "stale_timeout_s", "decay_tau_s", "adapt_to_noise", "noise_ref", "noise_gain"):
         assert d[name] == getattr(p, name), name
+
+
+@pytest.mark.parametrize("sigma", [0.01, 0.05])
+def test_noise_estimate_tracks_the_hand_and_scales_beta(sigma):
+    from hrc_belief.reach_model import HandModel, builtin_layout, simulate_episode
+    lay = builtin_layout("default")
+    ep = simulate_episode(lay.goal_ids, lay.goals, lay.starts[0], lay.dropoffs[0],
+                          HandModel(noise=sigma), rng=2)
+    est = GoalInference(InferenceParams(), lay.goal_ids, lay.goals)
+    fixed = GoalInference(InferenceParams(adapt_to_noise=False), lay.goal_ids, lay.goals)
+    for t, p in zip(ep.t, ep.hand):
+        est.update(t, p)
+        fixed.update(t, p)
+    assert est.noise_estimate == pytest.approx(sigma, rel=0.35)
+    assert est.beta_effective == pytest.approx(
+        DEFAULT_BETA * min((0.01 / est.noise_estimate) ** 2, 4.0))
+    assert fixed.beta_effective == DEFAULT_BETA and fixed.noise_estimate == 0.01
