@@ -29,9 +29,9 @@ def test_weighting_by_obs_probability():
     rng = np.random.default_rng(1)
     belief = ParticleBelief.from_prior(model, rng, 4000, resample_fraction=0.0)
     rock = 1                         # at (0, 1), distance 2 from the start
-    before = np.sum(belief.weights * ((belief.particles[:, 2] >> rock) & 1))
+    before = np.sum(belief.weights * ((model.decode(belief.particles)[2] >> rock) & 1))
     belief.update(5 + rock, GOOD)
-    after = np.sum(belief.weights * ((belief.particles[:, 2] >> rock) & 1))
+    after = np.sum(belief.weights * ((model.decode(belief.particles)[2] >> rock) & 1))
     assert abs(before - 0.5) < 0.05
     eta = model._eta[0, 3, rock]
     assert abs(after - eta) < 0.02          # Bayes: P(good | says good) = eta
@@ -43,7 +43,8 @@ def test_terminal_particles_dropped():
     model = RockSample()
     rng = np.random.default_rng(2)
     particles = model.initial_belief(rng, 10)
-    particles[:5, 0] = 6             # these exit east on action East
+    _, y, mask = model.decode(particles)
+    particles[:5] = model.encode(np.full(5, 6), y[:5], mask[:5])   # these exit east
     belief = ParticleBelief(model, particles, rng, resample_fraction=0.0)
     belief.update(1, 0)
     assert belief.weights[:5].sum() == 0 and abs(belief.weights[5:].sum() - 1) < 1e-12

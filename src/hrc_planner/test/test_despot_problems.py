@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parents[1]
 
 
 def rs_state(x, y, mask):
-    return np.array([[x, y, mask]], dtype=np.int64)
+    return RockSample().encode([x], [y], [mask])
 
 
 def test_rocksample_rewards_and_moves():
@@ -26,26 +26,35 @@ def test_rocksample_rewards_and_moves():
     assert rew[0] == 10 and term[0]
     for a, (x, y) in [(0, (3, 6)), (2, (3, 0)), (3, (0, 3))]:   # N, S, W off the grid
         nxt, rew, _, term = m.step(rs_state(x, y, 0), a, r)
-        assert rew[0] == -100 and not term[0] and tuple(nxt[0, :2]) == (x, y)
+        nx, ny, _ = m.decode(nxt)
+        assert rew[0] == -100 and not term[0] and (nx[0], ny[0]) == (x, y)
     nxt, rew, _, _ = m.step(rs_state(2, 0, 0b1), 4, r)           # rock 0 good
-    assert rew[0] == 10 and nxt[0, 2] == 0
+    assert rew[0] == 10 and m.decode(nxt)[2][0] == 0
     nxt, rew, _, _ = m.step(rs_state(2, 0, 0), 4, r)             # rock 0 bad
     assert rew[0] == -10
     _, rew, _, _ = m.step(rs_state(1, 1, 0), 4, r)               # no rock
     assert rew[0] == -100
-    _, _, obs, _ = m.step(rs_state(0, 3, 0), 0, r)
-    assert obs[0] == NONE
+    nxt, rew, obs, _ = m.step(rs_state(0, 3, 0), 0, r)
+    assert obs[0] == NONE and rew[0] == 0 and m.decode(nxt)[1][0] == 4    # north: y + 1
+    nxt, _, _, _ = m.step(rs_state(0, 3, 0), 1, r)
+    assert m.decode(nxt)[0][0] == 1                                       # east: x + 1
+    # a batch with one action per scenario steps each by its own action
+    batch = np.repeat(rs_state(2, 0, 0b1), 3, axis=0)
+    nxt, rew, obs, term = m.step(batch, np.array([4, 0, 5]), np.array([0.0, 0.0, 0.0]))
+    assert rew.tolist() == [10, 0, 0] and obs.tolist() == [NONE, NONE, GOOD]
+    assert m.decode(nxt)[2].tolist() == [0, 1, 1] and m.decode(nxt)[1].tolist() == [0, 1, 0]
 
 
 def test_rocksample_check_accuracy():
     m = RockSample()
     n = 200_000
     rng = np.random.default_rng(0)
-    states = np.repeat(rs_state(0, 3, 1 << 3), n, axis=0)       # rock 3 at (6, 3): good
-    _, rew, obs, _ = m.step(states, 5 + 3, rng.random(n))
     eta = (1 + 2 ** (-6 / 20)) / 2
-    assert (rew == 0).all()
-    assert abs(np.mean(obs == GOOD) - eta) < 0.005 and set(np.unique(obs)) == {GOOD, BAD}
+    for mask, truth in ((1 << 3, GOOD), (0, BAD)):     # rock 3 at (6, 3), 6 cells away
+        states = np.repeat(rs_state(0, 3, mask), n, axis=0)
+        nxt, rew, obs, _ = m.step(states, 5 + 3, rng.random(n))
+        assert (rew == 0).all() and (nxt == states).all()
+        assert abs(np.mean(obs == truth) - eta) < 0.005 and set(np.unique(obs)) == {GOOD, BAD}
 
 
 def test_rocksample_bounds():
@@ -53,6 +62,7 @@ def test_rocksample_bounds():
     rng = np.random.default_rng(1)
     s = m.initial_belief(rng, 1000)
     assert np.allclose(m.lower_bound(s), 10 * 0.95 ** 6)
+    assert m.lower_bound(rs_state(6, 2, 0))[0] == 10.0
     up = m.upper_bound(s)
     assert (up >= m.lower_bound(s) - 1e-12).all()
     # all rocks bad: the MDP goes east at once

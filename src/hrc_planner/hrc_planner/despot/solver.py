@@ -101,6 +101,8 @@ class Despot:
         self.actions = np.asarray(list(model.legal_actions(None)), dtype=np.int64)
         if self.actions.size == 0:
             raise ValueError('model has no legal actions')
+        self._action_list = self.actions.tolist()
+        self._tilings = {}
         self.gamma = float(model.discount)
         self._batched = bool(getattr(model, 'batched_actions', False))
         self._lower_fn = getattr(model, 'lower_bound', None)
@@ -302,8 +304,7 @@ class Despot:
         A = self.actions.size
         rnd = self._randoms_by_depth[d][scen]
         if self._batched:
-            tile = np.tile(np.arange(n), A)
-            acts = np.repeat(self.actions, n)
+            tile, acts, a_idx = self._tiling(n)
             nxt, rew, obs, term = model.step(states[tile], acts, rnd[tile])
         else:
             parts = [model.step(states, int(a), rnd) for a in self.actions]
@@ -311,71 +312,90 @@ class Despot:
             rew = np.concatenate([np.asarray(p[1], dtype=np.float64) for p in parts])
             obs = np.concatenate([np.asarray(p[2], dtype=np.int64) for p in parts])
             term = np.concatenate([np.asarray(p[3], dtype=bool) for p in parts])
-        a_idx = np.repeat(np.arange(A), n)
+            _, _, a_idx = self._tiling(n)
         q_reward = (np.bincount(a_idx, weights=rew, minlength=A) * (self._disc_list[d] / K)).tolist()
 
-        keep = ~np.asarray(term, dtype=bool)
-        child_q = []            # action index of each child
-        child_lo = child_up = None
-        if keep.any():
-            nk = nxt[keep]
-            ok = np.asarray(obs, dtype=np.int64)[keep]
-            ak = a_idx[keep]
-            sk = np.tile(scen, A)[keep]
-            uo, inv = np.unique(ok, return_inverse=True)
-            key = ak * len(uo) + inv.reshape(-1)
+        term = np.asarray(term, dtype=bool)
+        obs = np.asarray(obs, dtype=np.int64)
+        sk = np.tile(scen, A)
+        if term.any():
+            keep = ~term
+            nxt, obs, a_idx, sk = nxt[keep], obs[keep], a_idx[keep], sk[keep]
+        q0 = len(self.q_R)
+        c0 = len(self.v_depth)
+        self.v_q0[v] = q0
+        q_children = [[] for _ in range(A)]
+        lazy = self._lazy and not eager
+        if len(sk):
+            # children = runs of equal (action, observation) keys; small
+            # non-negative codes are used directly, others ranked first
+            omin, omax = int(obs.min()), int(obs.max())
+            if omin >= 0 and omax < (1 << 40) // A:
+                key = a_idx * (omax + 1) + obs
+            else:
+                uo, inv = np.unique(obs, return_inverse=True)
+                key = a_idx * len(uo) + inv.reshape(-1)
             order = np.argsort(key, kind='stable')
             ks = key[order]
             brk = np.flatnonzero(ks[1:] != ks[:-1]) + 1
-            starts = np.concatenate(([0], brk))
-            ends = np.concatenate((brk, [len(ks)]))
-            G = len(starts)
+            G = len(brk) + 1
             labels = np.zeros(len(ks), dtype=np.int64)
             labels[brk] = 1
             np.cumsum(labels, out=labels)
-            nk = nk[order]
+            nk = nxt[order]
             sk = sk[order]
-            child_q = ak[order][starts].tolist()
+            starts = [0] + brk.tolist()
+            ends = starts[1:] + [len(ks)]
+            child_a = a_idx[order][starts]
             up = np.asarray(model.upper_bound(nk), dtype=np.float64)
-            child_up = (np.bincount(labels, weights=up, minlength=G) * (self._disc_list[d + 1] / K))
-            lazy = self._lazy and not eager
+            child_up = np.bincount(labels, weights=up, minlength=G) * (self._disc_list[d + 1] / K)
             if lazy:
                 child_lo = np.full(G, -np.inf)
             else:
                 child_lo, _ = self._initial_lower(nk, sk, labels, G, d + 1)
                 child_up = np.maximum(child_up, child_lo)
-            counts = (ends - starts) / K
-            child_lo_l = child_lo.tolist()
-            child_up_l = child_up.tolist()
-            counts_l = counts.tolist()
-            starts_l = starts.tolist()
-            ends_l = ends.tolist()
-
-        q0 = len(self.q_R)
-        self.v_q0[v] = q0
-        q_children = [[] for _ in range(A)]
-        sumL = [0.0] * A
-        sumU = [0.0] * A
-        for g, ai in enumerate(child_q):
-            lo = child_lo_l[g]
-            upv = child_up_l[g]
-            s, e = starts_l[g], ends_l[g]
-            c = self._add_vnode(q0 + ai, d + 1, counts_l[g], sk[s:e], nk[s:e], lo, upv)
-            q_children[ai].append(c)
-            sumL[ai] += lo
-            sumU[ai] += upv
-        for ai in range(A):
-            r = q_reward[ai]
-            self.q_parent.append(v)
-            self.q_action.append(int(self.actions[ai]))
-            self.q_R.append(r)
-            self.q_L.append(r + sumL[ai])
-            self.q_U.append(r + sumU[ai])
-            self.q_l.append(r - lam + sumL[ai])
-            self.q_u.append(r - lam + sumU[ai])
-            self.q_children.append(q_children[ai])
-            self.q_lazy.append(bool(q_children[ai]) and self._lazy and not eager)
+            sum_lo = np.bincount(child_a, weights=child_lo, minlength=A)
+            sum_up = np.bincount(child_a, weights=child_up, minlength=A)
+            lo_l = child_lo.tolist()
+            up_l = child_up.tolist()
+            child_q = child_a.tolist()
+            self.v_depth.extend([d + 1] * G)
+            self.v_weight.extend((np.diff(starts + [len(ks)]) / K).tolist())
+            self.v_scen.extend([sk[a:b] for a, b in zip(starts, ends)])
+            self.v_states.extend([nk[a:b] for a, b in zip(starts, ends)])
+            self.v_parent.extend([q0 + ai for ai in child_q])
+            self.v_L.extend(lo_l)
+            self.v_l.extend(lo_l)
+            self.v_l0.extend(lo_l)
+            self.v_U.extend(up_l)
+            self.v_u.extend(up_l)
+            self.v_q0.extend([-1] * G)
+            for c, ai in enumerate(child_q, start=c0):
+                q_children[ai].append(c)
+        else:
+            sum_lo = sum_up = np.zeros(A)
+        qr = np.asarray(q_reward)
+        self.q_parent.extend([v] * A)
+        self.q_action.extend(self._action_list)
+        self.q_R.extend(q_reward)
+        self.q_L.extend((qr + sum_lo).tolist())
+        self.q_U.extend((qr + sum_up).tolist())
+        self.q_l.extend((qr - lam + sum_lo).tolist())
+        self.q_u.extend((qr - lam + sum_up).tolist())
+        self.q_children.extend(q_children)
+        self.q_lazy.extend([lazy and bool(ch) for ch in q_children])
         self._update_vnode(v)
+
+    def _tiling(self, n):
+        """(row index, action, action index) of the A * n stepped copies of a
+        node's n scenarios, cached per n (they depend on nothing else)."""
+        t = self._tilings.get(n)
+        if t is None:
+            A = self.actions.size
+            a_idx = np.repeat(np.arange(A), n)
+            t = (np.tile(np.arange(n), A), self.actions[a_idx], a_idx)
+            self._tilings[n] = t
+        return t
 
     def _refine(self, q):
         """Roll out the default policy from the children of lazy action node q."""
