@@ -75,6 +75,35 @@ def test_joint_names_are_matched_by_name(world):
     assert np.allclose(world.joint_positions, target, atol=1e-6)
 
 
+def stream(world, horizon, distance=1.5, period=0.1, speed=math.pi):
+    """A planner-like stream: every period, `horizon` steps of path along joint 0."""
+    end = world.home[0] + distance
+    peak = 0.0
+    while world.elapsed < 5.0 and abs(world.joint_positions[0] - end) > 1e-3:
+        base = world.joint_positions
+        pts = []
+        for k in range(1, horizon + 1):
+            q = base.copy()
+            q[0] = min(base[0] + speed * period * k, end)
+            pts.append((q, period * k))
+        world.command_trajectory(list(JOINT_NAMES), pts)
+        for _ in range(int(round(period / world.dt))):
+            world.step()
+            peak = max(peak, abs(world.joint_velocities[0]))
+    return world.elapsed, peak
+
+
+@pytest.mark.parametrize("horizon, max_time", [(1, 1.25), (2, 1.05), (3, 1.05)])
+def test_streamed_short_commands_need_two_steps_of_path_for_full_speed(world, horizon, max_time):
+    park_hand(world)
+    t, peak = stream(world, horizon)
+    bound = 2 * math.sqrt(1.5 / world.acceleration_limits[0])  # bang-bang minimum, 0.98 s
+    assert bound - 1e-9 <= t <= max_time
+    assert peak <= world.velocity_limits[0] + 1e-9
+    if horizon == 1:
+        assert t > 1.1, "one step of path per command brakes toward every command's end"
+
+
 def bad_trajectories(world):
     ok = list(world.home)
     names = list(JOINT_NAMES)
