@@ -29,12 +29,14 @@ def start_world(g, *params):
     g.wait_for_subscriber("/arm_controller/joint_trajectory", timeout=30)
 
 
-def trajectory(names, points):
+def trajectory(names, points, velocities=None):
     msg = JointTrajectory()
     msg.joint_names = list(names)
     for q, t in points:
         pt = JointTrajectoryPoint()
         pt.positions = [float(x) for x in q]
+        if velocities is not None:
+            pt.velocities = [float(v) for v in velocities]
         pt.time_from_start = Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
         msg.points.append(pt)
     return msg
@@ -140,6 +142,8 @@ def test_each_bad_input_is_rejected_and_counted_while_the_world_runs(ros_graph):
         "inf": trajectory(names, [(home[:5] + [math.inf], 1.0)]),
         "outside limits": trajectory(names, [(beyond, 1.0)]),
         "empty": trajectory(names, []),
+        "velocity NaN": trajectory(names, [(home, 1.0)], velocities=[math.nan] * 6),
+        "velocity count": trajectory(names, [(home, 1.0)], velocities=[0.0] * 3),
     }
     pub = g.publisher("/arm_controller/joint_trajectory", JointTrajectory)
     for msg in bad.values():
@@ -158,6 +162,7 @@ def test_each_bad_input_is_rejected_and_counted_while_the_world_runs(ros_graph):
     assert int(vals["rejected.trajectory.joint_names"]) == 2
     assert int(vals["rejected.trajectory.points"]) == 1
     assert int(vals["rejected.hand.point"]) == 1
+    assert int(vals["rejected.trajectory.points[0].velocities"]) == 2
     assert int(vals["accepted_trajectories"]) == 0
     assert sum(m.kind == SafetyEvent.REJECTED_INPUT for m in events.messages) == expected
     # still running, and the arm never moved

@@ -116,6 +116,9 @@ def make_node():
             for k, pt in enumerate(msg.points):
                 for name in ("velocities", "accelerations"):
                     vals = list(getattr(pt, name))
+                    if err is None and vals and len(vals) != len(msg.joint_names):
+                        err = TrajectoryError(f"points[{k}].{name}",
+                                              f"{len(vals)} values for {len(msg.joint_names)} joints")
                     if err is None and vals and not all(math.isfinite(v) for v in vals):
                         err = TrajectoryError(f"points[{k}].{name}", "NaN or inf")
             if err is not None:  # the core only sees positions: count this one here
