@@ -45,13 +45,15 @@ class EpisodeResult:
     done: bool
     completion_time_s: float | None
     cans_by_agent: dict
-    contacts: int
+    contacts: int                    # arm-hand contacts
+    contacts_scene: int              # arm-table / arm-can (not its target) contacts
     separation_violations: int
     min_separation_m: float | None
     brakes: int
     conflicts: int
     decisions: int
     decision_times_s: list = field(default_factory=list)
+    events: list = field(default_factory=list)
     wall_time_s: float = 0.0
 
     def as_dict(self) -> dict:
@@ -178,6 +180,10 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                 if world.done:
                     break
         summary = world.summary()
+        contact_events = [e for e in world.events if e.kind == 0]
+        hand_contacts = sum(1 for e in contact_events if e.agent_b in human_ids or e.agent_a in human_ids)
+        scene_contacts = len(contact_events) - hand_contacts
+        events = [e.as_dict() for e in world.events if e.kind in (0, 1)]
     finally:
         world.close()
     ms = summary["min_separation_m"]
@@ -185,7 +191,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
         config=asdict(cfg), done=bool(summary["done"]),
         completion_time_s=summary["completion_time_s"],
         cans_by_agent=summary["cans_by_agent"],
-        contacts=int(summary["safety_events"]["contacts"]),
+        contacts=hand_contacts, contacts_scene=scene_contacts, events=events,
         separation_violations=int(summary["safety_events"]["separation_violations"]),
         min_separation_m=None if ms is None or not math.isfinite(ms) else float(ms),
         brakes=brakes, conflicts=conflicts, decisions=len(decision_times),

@@ -109,6 +109,7 @@ class RoadmapArrays:
         self.cap_b = np.asarray(capsule_b, dtype=np.float64)
         self.cap_r = np.asarray(capsule_r, dtype=np.float64)   # (L,)
         self.clearance = np.asarray(clearance, dtype=np.float64)  # (N,)
+        self.sphere_c, self.sphere_r = capsule_spheres(self.cap_a, self.cap_b, self.cap_r)
         n = len(self.nodes)
         self.node_goal = np.full(n, -1, dtype=np.int64)
         self.node_goal[self.goal_nodes] = np.arange(len(self.goal_nodes))
@@ -149,6 +150,25 @@ class RoadmapArrays:
         return t
 
 
+def capsule_spheres(a, b, r):
+    """Spheres that cover each node's capsules: centres (N, P, 3) and radii (P,).
+
+    Along a capsule of radius r, spheres of radius r * sqrt(2) spaced r apart cover it, so the
+    clearance to a hand computed from them errs by at most (sqrt(2) - 1) r on the safe side.
+    The planner needs this distance for every scenario at every step; spheres make it a
+    single norm over (K, P) points instead of K x L segment projections.
+    """
+    a, b, r = np.asarray(a, float), np.asarray(b, float), np.asarray(r, float)
+    length = np.linalg.norm(b - a, axis=2).max(axis=0)            # (L,)
+    counts = np.maximum(1, np.ceil(length / np.maximum(r, 1e-6)).astype(int)) + 1
+    centres, radii = [], []
+    for link, n in enumerate(counts):
+        t = np.linspace(0.0, 1.0, n)[None, :, None]
+        centres.append(a[:, link:link + 1, :] + t * (b - a)[:, link:link + 1, :])
+        radii.append(np.full(n, r[link] * np.sqrt(2.0)))
+    return np.concatenate(centres, axis=1), np.concatenate(radii)
+
+
 def _point_segment_distance(p, a, b):
     """Distance from points p (K, 1, 3) to segments a-b (K, L, 3) -> (K, L)."""
     ab = b - a
@@ -162,11 +182,11 @@ class HrcModel:
     """The HRC POMDP on DESPOT's batched model interface (see hrc_planner.despot.model)."""
 
     batched_actions = True
-    lower_bound = None
     obs_probability = None
 
     def __init__(self, roadmap: RoadmapArrays, human_starts, human_dropoffs,
-                 params: ModelParams | None = None, max_hops: int = 8):
+                 params: ModelParams | None = None, max_hops: int = 8,
+                 leaf_value: str = "race"):
         self.rm = roadmap
         self.p = params or ModelParams()
         self.discount = self.p.discount
@@ -184,6 +204,15 @@ class HrcModel:
         finite = off[np.isfinite(off)]
         self.min_goal_gap_steps = max(1, int(np.floor(finite.min() / self.p.dt))) if finite.size else 1
         self._belief_source = None
+        # Leaf values: "race" evaluates the rollout policy analytically (see race_value);
+        # "rollout" leaves the solver to simulate default_action step by step.
+        if leaf_value not in ("race", "rollout"):
+            raise ValueError(f"leaf_value must be 'race' or 'rollout', got {leaf_value!r}")
+        self.lower_bound = self.race_value if leaf_value == "race" else None
+        # Steps from each can's grasp node to every other can along the cached paths.
+        self.goal_to_goal_steps = np.ceil(gt.T / self.p.dt - 1e-9)  # [from, to]
+        width = 3 * (1 + self.n_humans) + self.n_cans
+        self._obs_mult = np.random.default_rng(0x0B5).integers(1, 2**62, size=width, dtype=np.int64) | 1
 
     # -- state helpers ---------------------------------------------------------------------
     def arm_position(self, states):
@@ -202,11 +231,10 @@ class HrcModel:
     def arm_hand_distance(self, states, h: int):
         """Clearance (m) between the arm's capsules and hand h's sphere, (K,)."""
         u, v, s = self.arm_position(states)
-        w = s[:, None, None]
-        a = self.rm.cap_a[u] + w * (self.rm.cap_a[v] - self.rm.cap_a[u])
-        b = self.rm.cap_b[u] + w * (self.rm.cap_b[v] - self.rm.cap_b[u])
-        p = states[:, self.layout.hand(h)][:, None, :]
-        d = _point_segment_distance(p, a, b) - self.rm.cap_r[None, :]
+        c_u = self.rm.sphere_c[u]
+        c = c_u + s[:, None, None] * (self.rm.sphere_c[v] - c_u)
+        diff = c - states[:, self.layout.hand(h)][:, None, :]
+        d = np.sqrt(np.einsum("kpi,kpi->kp", diff, diff)) - self.rm.sphere_r[None, :]
         return d.min(axis=1) - self.p.hand_radius
 
     def min_hand_distance(self, states):
@@ -313,10 +341,10 @@ class HrcModel:
 
         # Reaching for a can that is gone: pick another remaining can.
         gone = (phase == REACH) & ~remaining[np.arange(k), np.clip(goal, 0, self.n_cans - 1)]
-        goal = np.where(gone, _choose_remaining(remaining, pick), goal)
         # Idle after a drop-off: start the next reach once the pause is over.
         restart = (phase == IDLE) & (timer <= 0)
-        goal = np.where(restart, _choose_remaining(remaining, pick), goal)
+        if gone.any() or restart.any():
+            goal = np.where(gone | restart, _choose_remaining(remaining, pick), goal)
         phase = np.where(restart, REACH, phase)
         no_goal = goal < 0
         phase = np.where((phase == REACH) & no_goal, IDLE, phase)
@@ -348,16 +376,12 @@ class HrcModel:
 
     def observe(self, states):
         """Grid cells of the end effector and every hand, and the remaining cans, as one code."""
-        cells = [np.floor(self.ee_position(states) / self.p.obs_grid).astype(np.int64)]
-        for h in range(self.n_humans):
-            cells.append(np.floor(states[:, self.layout.hand(h)] / self.p.obs_grid).astype(np.int64))
-        code = np.zeros(len(states), dtype=np.uint64)
+        L = self.layout
+        cols = [self.ee_position(states)] + [states[:, L.hand(h)] for h in range(self.n_humans)]
+        cells = np.floor(np.concatenate(cols, axis=1) / self.p.obs_grid).astype(np.int64)
+        feats = np.concatenate([cells, (states[:, L.cans] > 0.5).astype(np.int64)], axis=1)
         with np.errstate(over="ignore"):
-            for c in np.concatenate(cells, axis=1).T:
-                code = (code ^ c.astype(np.uint64)) * np.uint64(0x100000001B3)
-            bits = (self.remaining(states) * (1 << np.arange(self.n_cans) % 63)).sum(axis=1)
-            code = (code ^ bits.astype(np.uint64)) * np.uint64(0x100000001B3)
-        return code.view(np.int64)
+            return feats @ self._obs_mult   # int64 matmul wraps: a multiplicative hash
 
     # -- bounds and default policy ---------------------------------------------------------
     def steps_to_goals(self, states):
@@ -409,6 +433,50 @@ class HrcModel:
         i = np.arange(self.n_cans)[None, :]
         terms = np.where(i < n_rem[:, None], g ** (steps[:, None] - 1 + i * gap), 0.0)
         return self.p.rewards.goal * terms.sum(axis=1)
+
+    def race_value(self, states, cans_ahead: int = 4):
+        """Value of the rollout policy's plan, computed instead of simulated.
+
+        The arm visits the remaining cans nearest-first along the roadmap (a plan that uses
+        only observed quantities). Each human races for its current goal in a straight line at
+        its model speed; a can the human reaches first is lost to the arm, which then goes on
+        from that can's grasp node. The first `cans_ahead` cans of the plan are counted, with
+        R_t for every step until the last of them. Interactions near the hand are left to the
+        tree, which simulates them step by step, so this is an estimate of the rollout value,
+        not a strict bound; it costs a few vectorized operations instead of a rollout.
+        """
+        k = len(states)
+        rows = np.arange(k)
+        g = self.discount
+        remaining = self.remaining(states).copy()
+        steps = np.where(remaining, self.steps_to_goals(states), np.inf)
+        human_eta = np.full((k, self.n_cans), np.inf)
+        speed_steps = self.p.human.speed * self.p.dt
+        for h in range(self.n_humans):
+            L = self.layout
+            goal = states[:, L.goal(h)].astype(np.int64)
+            reaching = (states[:, L.phase(h)] == REACH) & (goal >= 0)
+            gi = np.clip(goal, 0, self.n_cans - 1)
+            d = np.linalg.norm(self.rm.goal_points[gi] - states[:, L.hand(h)], axis=1)
+            eta = np.where(reaching, np.ceil(np.maximum(d - self.p.d_g, 0.0) / speed_steps), np.inf)
+            human_eta[rows, gi] = np.minimum(human_eta[rows, gi], eta)
+        value = np.zeros(k)
+        clock = np.zeros(k)
+        for _ in range(min(cans_ahead, self.n_cans)):
+            nxt = np.argmin(steps, axis=1)
+            t = steps[rows, nxt]
+            ok = np.isfinite(t)
+            if not ok.any():
+                break
+            gets = ok & (t < human_eta[rows, nxt])
+            value += np.where(gets, self.p.rewards.goal * g ** np.maximum(t - 1, 0), 0.0)
+            clock = np.where(ok, t, clock)
+            remaining[rows[ok], nxt[ok]] = False
+            steps = np.where(remaining & ok[:, None],
+                             t[:, None] + self.goal_to_goal_steps[nxt], np.where(ok[:, None], steps, np.inf))
+            steps = np.where(remaining, steps, np.inf)
+        value += self.p.rewards.time * (1.0 - g ** clock) / (1.0 - g)
+        return value
 
     # -- belief ----------------------------------------------------------------------------
     def set_belief_source(self, source):

@@ -218,11 +218,9 @@ class PredictThenActPlanner(Planner):
 
     def __init__(self, model, indptr, indices, weights, **kw):
         super().__init__(model, indptr, indices, **kw)
-        n = len(model.rm.nodes)
-        self.graph = csr_matrix((np.asarray(weights, float), np.asarray(indices), np.asarray(indptr)),
-                                shape=(n, n))
-        rm = model.rm
-        self.node_points_a, self.node_points_b = rm.cap_a, rm.cap_b
+        self.n = len(model.rm.nodes)
+        self.csr = (np.asarray(weights, float), np.asarray(indices), np.asarray(indptr))
+        self.row_of = np.repeat(np.arange(self.n), np.diff(self.csr[2]))
 
     def _blocked_nodes(self, inp):
         m, rm = self.model, self.model.rm
@@ -256,10 +254,9 @@ class PredictThenActPlanner(Planner):
         u = uvs[0] if uvs[2] < 0.5 else uvs[1]
         blocked[u] = False
         keep = ~blocked
-        g = self.graph
-        mask = keep[g.indices] & np.repeat(keep, np.diff(g.indptr))
-        pruned = csr_matrix((g.data * mask, g.indices, g.indptr), shape=g.shape)
-        pruned.eliminate_zeros()
+        w, ind, ptr = self.csr
+        mask = keep[ind] & keep[self.row_of]
+        pruned = csr_matrix((w[mask], (self.row_of[mask], ind[mask])), shape=(self.n, self.n))
         dist, pred = dijkstra(pruned, indices=u, return_predecessors=True)
         candidates = [c for c in range(m.n_cans)
                       if inp.remaining[c] and c not in predicted and np.isfinite(dist[m.rm.goal_nodes[c]])]
