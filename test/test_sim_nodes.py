@@ -76,6 +76,20 @@ def test_world_and_human_clear_the_default_table(ros_graph):
         "the idle arm holds its home pose"
 
 
+def test_two_humans_each_on_their_own_topics(ros_graph):
+    g = ros_graph
+    status = g.collect("/task_status", TaskStatus, qos=reliable(10, transient_local=True))
+    g.start("world", [g.exe("hrc_sim", "world"), "--ros-args", "-p", "scenario:=two_humans"])
+    g.start("human", [g.exe("hrc_sim", "human"), "--ros-args", "-p", "scenario:=two_humans",
+                      *FAST_HUMAN])
+    for hid in ("human_1", "human_2"):
+        g.wait_for_topic(f"/{hid}/hand", timeout=30)
+    msgs = status.wait_for(lambda ms: any(m.done for m in ms), timeout=60)
+    final = next(m for m in msgs if m.done)
+    assert final.total == 12 and len(final.taken_ids) == 12
+    assert set(final.taken_by) == {"human_1", "human_2"}
+
+
 def test_trajectory_moves_the_arm_within_the_speed_limit(ros_graph):
     g = ros_graph
     joints = g.collect("/joint_states", JointState, qos=reliable(1000))
