@@ -84,9 +84,15 @@ def main(argv=None) -> int:
     ap.add_argument("--noise", type=float, default=0.01,
                     help="hand noise, m/sqrt(s) (default 0.01, hrc_sim's default)")
     ap.add_argument("--beta", type=float, default=None, help="override the shipped beta")
+    ap.add_argument("--fixed-beta", action="store_true",
+                    help="do not adapt beta to the estimated hand noise")
     ap.add_argument("--json", help="also write the full result to this file")
     a = ap.parse_args(argv)
-    params = InferenceParams() if a.beta is None else InferenceParams(beta=a.beta)
+    params = InferenceParams()
+    if a.beta is not None:
+        params = params.with_(beta=a.beta)
+    if a.fixed_beta:
+        params = params.with_(adapt_to_noise=False)
     t0 = time.perf_counter()
     res = evaluate(a.scenario, a.reaches, a.seed, a.source, a.dt, a.noise, params)
     res["timing"] = time_updates(24)
@@ -117,7 +123,7 @@ def main(argv=None) -> int:
         "half_path_accuracy_direction": ms["direction"]["half_path_accuracy"],
         "update_us": tm["mean_us"], "update_us_p50": tm["p50_us"], "update_us_p99": tm["p99_us"],
         "update_goals": tm["goals"],
-        "beta": params.beta,
+        "beta": params.beta, "adapt_to_noise": params.adapt_to_noise,
     }
     print(json.dumps(summary))
     return 0

@@ -28,6 +28,8 @@ Rules for what a real table brings (each documented in the README):
   * noise: the belief uses only p_0 and p_t, so position noise enters once (it does not
     accumulate along the path); the one-step rest/turn tests rely on a reaching step (~5 cm
     at 0.5 m/s, 10 Hz) being long against the per-step noise (~3 mm for hrc_sim's default);
+    and with `adapt_to_noise` beta is scaled by (noise_ref / sigma)^2, sigma the hand's noise
+    estimated online from consecutive steps (the ML beta scales as 1/sigma^2);
   * prior: uniform unless weights are given per goal id (unknown ids weigh 1);
   * stale hand: `decayed(age)` mixes the last belief with the prior, weight
     w = exp(-(age - timeout)/tau) on the belief, so it slides to the prior as w -> 0.
