@@ -95,6 +95,8 @@ def _make_node_class():
             self.last_rx = {h: None for h in self.human_ids}   # node-clock time of last accepted point
             self.stale_published = {h: 0 for h in self.human_ids}
             self.bad_scene_objects = 0
+            self.core_rejected = 0
+            self.untracked_humans: set[str] = set()
             self.before_scene = 0
             self.have_scene = False
             self.goal_pos: dict[str, np.ndarray] = {}
@@ -146,6 +148,11 @@ def _make_node_class():
                 self.filters[h].box_lo, self.filters[h].box_hi = box if box else (None, None)
                 self.est[h].set_goals(ids, np.array(pos).reshape(-1, 3))
             self.goal_pos = dict(zip(ids, (np.array(v) for v in pos)))
+            extra = set(msg.human_ids) - set(self.human_ids) - self.untracked_humans
+            if extra:
+                self.untracked_humans |= extra
+                self.get_logger().warn(f"/scene lists humans {sorted(extra)} that are not in "
+                                       f"human_ids {self.human_ids}: not tracked")
             first = not self.have_scene
             self.have_scene = True
             if first:
@@ -165,7 +172,14 @@ def _make_node_class():
                     f"/{h}/hand: dropped point ({reason}; {f.dropped[reason]} {reason}, "
                     f"{f.dropped_total} dropped in all)", throttle_duration_sec=self.throttle)
                 return
-            self.est[h].update(stamp, p)
+            try:
+                self.est[h].update(stamp, p)
+            except ValueError as e:     # the filter should make this impossible; never crash
+                self.core_rejected += 1
+                self.get_logger().error(f"/{h}/hand: core rejected a point: {e} "
+                                        f"({self.core_rejected} so far)",
+                                        throttle_duration_sec=self.throttle)
+                return
             self.last_rx[h] = now
             if not self.have_scene:
                 self.before_scene += 1
@@ -242,6 +256,7 @@ def _make_node_class():
                           "stale_beliefs_published": self.stale_published[h],
                           "points_before_scene": self.before_scene,
                           "bad_scene_objects": self.bad_scene_objects,
+                          "core_rejected": self.core_rejected,
                           "goals": len(est.goal_ids),
                           "noise_estimate": f"{est.noise_estimate:.4f}",
                           "beta_effective": f"{est.beta_effective:.1f}",
