@@ -131,12 +131,15 @@ def test_two_humans_and_clean_sigterm(ros_graph):
     scene_pub = g.publisher("/scene", Scene, qos=reliable(1, transient_local=True))
     pubs = {h: g.publisher(f"/{h}/hand", PointStamped, qos=reliable(20)) for h in ("left", "right")}
     diags = g.collect("/diagnostics", DiagnosticArray, qos=reliable(20))
-    proc = start_tracker(g, "-p", "human_ids:=['left','right']", "-p", "diagnostics_period_s:=0.2",
+    # human_ids '*': the humans are the ones /scene lists
+    proc = start_tracker(g, "-p", "human_ids:=['*']", "-p", "diagnostics_period_s:=0.2",
                          "-p", "rest_speed:=0.01")
+    g.wait_for_subscriber("/scene", timeout=30)
+    scene_pub.publish(scene_msg(g, humans=("left", "right", "bad/name")))
     for h in ("left", "right"):
         g.wait_for_subscriber(f"/{h}/hand", timeout=30)
-    scene_pub.publish(scene_msg(g, humans=("left", "right")))
     diags.wait_for(lambda ms: diag(ms, "right").get("goals") == "2", timeout=15)
+    assert diag(diags.messages, "right")["bad_scene_objects"] == "1"     # "bad/name"
     goal_a = (CANS["can_a"][0], CANS["can_a"][1], CANS["can_a"][2] + HEIGHT)
     goal_b = (CANS["can_b"][0], CANS["can_b"][1], CANS["can_b"][2] + HEIGHT)
     for pl, pr in zip(path_to((1.2, -0.1, 0.95), goal_a, 8), path_to((1.2, 0.1, 0.95), goal_b, 8)):

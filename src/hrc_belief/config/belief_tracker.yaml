@@ -2,7 +2,8 @@
 # this file for its declarations and --help). Units SI.
 /**:
   ros__parameters:
-    # Humans to track: hand on /<id>/hand, belief on /<id>/goal_belief.
+    # Humans to track: hand on /<id>/hand, belief on /<id>/goal_belief. ["*"]: the ids
+    # listed in /scene's human_ids (e.g. human_1, human_2 in the two_humans scenario).
     human_ids: ["human"]
     # MaxEnt IOC rationality, 1/m, at the reference hand noise noise_ref. Fitted by maximum
     # likelihood with calibrate_belief on hrc_sim's human core (default/cans12/cans24,

@@ -5,10 +5,15 @@ Messages in, core calls, messages out; nothing else. See `belief_tracker --help`
 from __future__ import annotations
 
 import math
+import re
 import signal
 import sys
 
 from .params import load_defaults, usage
+
+
+_HUMAN_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
+MAX_HUMANS = 16
 
 
 def _help_requested(argv) -> bool:
@@ -89,11 +94,13 @@ def _make_node_class():
             self.height = float(g("workspace_height_m"))
             self.goal_height_fraction = float(g("goal_height_fraction"))
             self.throttle = float(g("log_throttle_s"))
-            self.est = {h: GoalInference(self.core_params) for h in self.human_ids}
-            self.filters = {h: HandFilter(self.frame_id, float(g("max_age_s")),
-                                          float(g("max_future_s"))) for h in self.human_ids}
-            self.last_rx = {h: None for h in self.human_ids}   # node-clock time of last accepted point
-            self.stale_published = {h: 0 for h in self.human_ids}
+            self.max_age, self.max_future = float(g("max_age_s")), float(g("max_future_s"))
+            ids = self.human_ids
+            self.follow_scene = ids == ["*"]        # humans from /scene's human_ids
+            self.human_ids = []
+            self.est, self.filters, self.last_rx, self.stale_published, self.pubs = {}, {}, {}, {}, {}
+            self.box = None
+            self.goal_list: tuple = ([], np.zeros((0, 3)))
             self.bad_scene_objects = 0
             self.core_rejected = 0
             self.untracked_humans: set[str] = set()
@@ -108,19 +115,34 @@ def _make_node_class():
             scene_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                    reliability=ReliabilityPolicy.RELIABLE,
                                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.pubs = {h: self.create_publisher(GoalBelief, f"/{h}/goal_belief", belief_qos)
-                         for h in self.human_ids}
+            self.belief_qos, self.hand_qos = belief_qos, hand_qos
             self.marker_pub = self.create_publisher(MarkerArray, str(g("marker_topic")), 10)
             self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
             self.create_subscription(Scene, "/scene", self.on_scene, scene_qos)
-            for h in self.human_ids:
-                self.create_subscription(PointStamped, f"/{h}/hand",
-                                         lambda msg, h=h: self.on_hand(h, msg), hand_qos)
+            if not self.follow_scene:
+                for h in ids:
+                    self._add_human(h)
             self.create_timer(1.0 / max(float(g("stale_rate_hz")), 1e-3), self.on_stale_timer)
             self.create_timer(max(float(g("diagnostics_period_s")), 0.05), self.publish_diagnostics)
             self.get_logger().info(
-                f"belief_tracker: humans {self.human_ids}, beta {self.core_params.beta:g} 1/m, "
+                f"belief_tracker: humans {'from /scene' if self.follow_scene else self.human_ids}"
+                f", beta {self.core_params.beta:g} 1/m, "
                 f"stale after {self.core_params.stale_timeout_s:g} s")
+
+        def _add_human(self, h: str) -> None:
+            """Estimator, input filter, topics for one human (at start, or from /scene)."""
+            self.human_ids.append(h)
+            est = GoalInference(self.core_params)
+            est.set_goals(*self.goal_list)
+            self.est[h] = est
+            f = HandFilter(self.frame_id, self.max_age, self.max_future)
+            f.box_lo, f.box_hi = self.box if self.box else (None, None)
+            self.filters[h] = f
+            self.last_rx[h] = None        # node-clock time of the last accepted point
+            self.stale_published[h] = 0
+            self.pubs[h] = self.create_publisher(GoalBelief, f"/{h}/goal_belief", self.belief_qos)
+            self.create_subscription(PointStamped, f"/{h}/hand",
+                                     lambda msg, h=h: self.on_hand(h, msg), self.hand_qos)
 
         # -- inputs ------------------------------------------------------------------------
         def now_s(self) -> float:
@@ -144,15 +166,30 @@ def _make_node_class():
             box = None
             if all(math.isfinite(c) for c in center + size) and min(size) > 0:
                 box = workspace_box(center, size, self.margin, self.height)
+            self.box = box
+            self.goal_list = (ids, np.array(pos).reshape(-1, 3))
             for h in self.human_ids:
                 self.filters[h].box_lo, self.filters[h].box_hi = box if box else (None, None)
-                self.est[h].set_goals(ids, np.array(pos).reshape(-1, 3))
+                self.est[h].set_goals(*self.goal_list)
             self.goal_pos = dict(zip(ids, (np.array(v) for v in pos)))
-            extra = set(msg.human_ids) - set(self.human_ids) - self.untracked_humans
-            if extra:
-                self.untracked_humans |= extra
-                self.get_logger().warn(f"/scene lists humans {sorted(extra)} that are not in "
-                                       f"human_ids {self.human_ids}: not tracked")
+            if self.follow_scene:
+                for h in msg.human_ids:
+                    if h in self.est:
+                        continue
+                    if not _HUMAN_ID.match(h) or len(self.est) >= MAX_HUMANS:
+                        self.bad_scene_objects += 1
+                        self.get_logger().warn(f"/scene: not tracking human id {h!r} (not a "
+                                               f"topic name, or over {MAX_HUMANS} humans)",
+                                               throttle_duration_sec=self.throttle)
+                        continue
+                    self._add_human(str(h))
+                    self.get_logger().info(f"tracking {h} (from /scene)")
+            else:
+                extra = set(msg.human_ids) - set(self.human_ids) - self.untracked_humans
+                if extra:
+                    self.untracked_humans |= extra
+                    self.get_logger().warn(f"/scene lists humans {sorted(extra)} that are not "
+                                           f"in human_ids {self.human_ids}: not tracked")
             first = not self.have_scene
             self.have_scene = True
             if first:
