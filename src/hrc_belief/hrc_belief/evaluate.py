@@ -54,12 +54,14 @@ def time_updates(n_goals: int = 24, n_points: int = 20000, seed: int = 0) -> dic
 
 
 def evaluate(scenario: str, reaches: int, seed: int, source: str = "auto", dt: float = 0.1,
-             noise: float = 0.01, params: InferenceParams | None = None) -> dict:
+             noise: float = 0.01, params: InferenceParams | None = None,
+             robot_period_s: float = 0.0) -> dict:
     params = params or InferenceParams()
-    episodes, used = make_episodes(scenario, reaches, seed, source, dt, noise)
+    episodes, used = make_episodes(scenario, reaches, seed, source, dt, noise, robot_period_s)
     sc = replay(episodes, params)
     F, mask, true, reach, t_in, progress = sc.arrays()
     out = {"scenario": scenario, "source": used, "seed": seed, "dt": dt, "noise": noise,
+           "robot_period_s": robot_period_s,
            "goals": len(load_layout(scenario).goal_ids) if used == "model"
            else len(episodes[0].goal_ids), "episodes": len(episodes),
            "params": {f.name: getattr(params, f.name) for f in fields(params)}, "methods": {}}
@@ -86,6 +88,9 @@ def main(argv=None) -> int:
     ap.add_argument("--beta", type=float, default=None, help="override the shipped beta")
     ap.add_argument("--fixed-beta", action="store_true",
                     help="do not adapt beta to the estimated hand noise")
+    ap.add_argument("--robot-period", type=float, default=0.0,
+                    help="stand-in robot: a random remaining can leaves every this many s "
+                         "(hrc_sim source; the hand retargets when it loses its can)")
     ap.add_argument("--json", help="also write the full result to this file")
     a = ap.parse_args(argv)
     params = InferenceParams()
@@ -94,12 +99,15 @@ def main(argv=None) -> int:
     if a.fixed_beta:
         params = params.with_(adapt_to_noise=False)
     t0 = time.perf_counter()
-    res = evaluate(a.scenario, a.reaches, a.seed, a.source, a.dt, a.noise, params)
+    res = evaluate(a.scenario, a.reaches, a.seed, a.source, a.dt, a.noise, params,
+                   a.robot_period)
     res["timing"] = time_updates(24)
     res["seconds"] = time.perf_counter() - t0
     ms = res["methods"]
+    robot = f", a can taken every {a.robot_period:g} s" if a.robot_period > 0 else ""
     print(f"scenario {res['scenario']} ({res['goals']} cans), source {res['source']}, "
-          f"{ms['ioc']['reaches']} reaches, {ms['ioc']['steps']} scored steps, seed {a.seed}")
+          f"{ms['ioc']['reaches']} reaches, {ms['ioc']['steps']} scored steps, seed {a.seed}"
+          f"{robot}")
     print(f"{'method':10} {'scale':>9} {'half_path':>9} {'time_acc':>8} {'settle_s':>8} "
           f"{'log_loss':>8}")
     for name, m in ms.items():

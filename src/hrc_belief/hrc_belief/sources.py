@@ -37,9 +37,15 @@ def load_layout(name: str) -> Layout:
 
 
 def hrc_sim_episode(scenario: str, seed: int, dt: float, noise: float | None = None,
-                    human_index: int = 0, max_steps: int = 20000) -> Episode:
+                    human_index: int = 0, max_steps: int = 20000,
+                    robot_period_s: float = 0.0) -> Episode:
     """One episode of hrc_sim's human core, with the world's rule that a can within D_g of
-    the hand leaves the table. One hand (the scenario's human `human_index`)."""
+    the hand leaves the table. One hand (the scenario's human `human_index`).
+
+    robot_period_s > 0 stands in for the robot: every that many seconds a random remaining
+    can (not one within D_g of the hand) leaves the table, so the hand sometimes loses its
+    target and retargets, as in the closed loop.
+    """
     from dataclasses import replace
 
     from hrc_prm.scenario import can_grasp_point, load_scenario
@@ -53,11 +59,17 @@ def hrc_sim_episode(scenario: str, seed: int, dt: float, noise: float | None = N
     goals = {c.id: np.asarray(can_grasp_point(c), dtype=float) for c in sc.cans}
     d_g = float(sc.distances.d_g)
     remaining = list(sc.can_ids)
+    robot_rng = np.random.default_rng([int(seed), 0x526F626F])
+    next_take = robot_period_s if robot_period_s > 0 else float("inf")
     ts, ps, phases, truth, rem = [0.0], [hand.position.copy()], [IDLE], [None], [tuple(remaining)]
     for k in range(1, max_steps):
         p = hand.step(dt, remaining)
         # the world: a can leaves when a hand comes within D_g of its grasp point
         remaining = [c for c in remaining if np.linalg.norm(goals[c] - p) > d_g]
+        if k * dt >= next_take - 1e-9:
+            next_take += robot_period_s
+            if remaining:
+                remaining.pop(int(robot_rng.integers(len(remaining))))
         phase = int(hand.phase)
         goal = (hand.goal_id or None) if phase == REACH else (hand.carrying or None)
         ts.append(round(k * dt, 9))
@@ -73,7 +85,8 @@ def hrc_sim_episode(scenario: str, seed: int, dt: float, noise: float | None = N
 
 
 def make_episodes(scenario: str, reaches: int, seed: int, source: str = "auto",
-                  dt: float = 0.1, noise: float = 0.01) -> tuple[list[Episode], str]:
+                  dt: float = 0.1, noise: float = 0.01,
+                  robot_period_s: float = 0.0) -> tuple[list[Episode], str]:
     """Seeded episodes (episode i has seed `seed + i`) until at least `reaches` reaches.
 
     source: "hrc_sim" (the real human core), "model" (reach_model), "auto" (hrc_sim if
@@ -81,18 +94,22 @@ def make_episodes(scenario: str, reaches: int, seed: int, source: str = "auto",
     """
     if source == "auto":
         source = "hrc_sim" if real_core_available() else "model"
+    if robot_period_s > 0 and source != "hrc_sim":
+        raise ValueError("robot_period_s needs the hrc_sim source (the model does not retarget)")
     episodes, count, i = [], 0, 0
     layout = None if source == "hrc_sim" else load_layout(scenario)
     while count < reaches:
         if source == "hrc_sim":
-            ep = hrc_sim_episode(scenario, seed + i, dt, noise)
+            ep = hrc_sim_episode(scenario, seed + i, dt, noise, robot_period_s=robot_period_s)
         elif source == "model":
             ep = simulate_episode(layout.goal_ids, layout.goals, layout.starts[0],
                                   layout.dropoffs[0], HandModel(dt=dt, noise=noise),
                                   rng=seed + i)
         else:
             raise ValueError(f"unknown source {source!r} (auto, hrc_sim, model)")
-        starts = int(np.sum((ep.phase[1:] == REACH) & (ep.phase[:-1] != REACH)))
+        g = np.array([x or "" for x in ep.goal])
+        starts = int(np.sum((ep.phase[1:] == REACH)
+                            & ((ep.phase[:-1] != REACH) | (g[1:] != g[:-1]))))
         episodes.append(ep)
         count += starts
         i += 1

@@ -95,3 +95,18 @@ def test_evaluation_is_deterministic_for_a_seed():
     a = evaluate("default", 30, 7)
     b = evaluate("default", 30, 7)
     assert a["methods"] == b["methods"]
+
+
+def test_a_robot_taking_cans_makes_the_hand_retarget_and_the_tracker_follows():
+    from hrc_belief.evaluate import evaluate
+    from hrc_belief.sources import real_core_available
+    if not real_core_available():
+        pytest.skip("needs hrc_sim's human core (it retargets; reach_model does not)")
+    eps, _ = make_episodes("default", 60, 5, "hrc_sim", robot_period_s=1.5)
+    retargets = sum(1 for ep in eps for k in range(1, len(ep.t))
+                    if ep.phase[k] == REACH == ep.phase[k - 1] and ep.goal[k] != ep.goal[k - 1])
+    assert retargets > 0
+    res = evaluate("default", 150, 5, "hrc_sim", robot_period_s=1.5)["methods"]
+    assert res["ioc"]["log_loss"] < res["direction"]["log_loss"] < res["nearest"]["log_loss"]
+    with pytest.raises(ValueError):
+        make_episodes("default", 10, 0, "model", robot_period_s=1.5)
