@@ -14,6 +14,7 @@ from .params import load_defaults, usage
 
 _HUMAN_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
 MAX_HUMANS = 16
+ABS_LIMIT_M = 100.0      # hand points and cans beyond this from the origin are garbage
 
 
 def _help_requested(argv) -> bool:
@@ -135,7 +136,7 @@ def _make_node_class():
             est = GoalInference(self.core_params)
             est.set_goals(*self.goal_list)
             self.est[h] = est
-            f = HandFilter(self.frame_id, self.max_age, self.max_future)
+            f = HandFilter(self.frame_id, self.max_age, self.max_future, abs_limit=ABS_LIMIT_M)
             f.box_lo, f.box_hi = self.box if self.box else (None, None)
             self.filters[h] = f
             self.last_rx[h] = None        # node-clock time of the last accepted point
@@ -149,22 +150,38 @@ def _make_node_class():
             return self.get_clock().now().nanoseconds * 1e-9
 
         def on_scene(self, msg) -> None:
+            self._guarded("/scene", self._on_scene, msg)
+
+        def _guarded(self, what: str, fn, *args) -> None:
+            """Last line of defence: a bug triggered by odd input is logged, never a crash."""
+            try:
+                fn(*args)
+            except Exception as e:  # noqa: BLE001
+                self.core_rejected += 1
+                self.get_logger().error(f"{what}: input ignored after an internal error: "
+                                        f"{type(e).__name__}: {e} ({self.core_rejected} so far)",
+                                        throttle_duration_sec=self.throttle)
+
+        def _on_scene(self, msg) -> None:
             ids, pos = [], []
             for obj in msg.objects:
                 p = obj.position
                 v = (p.x, p.y, p.z + self.goal_height_fraction * obj.height)
-                if not all(math.isfinite(c) for c in v) or not obj.id or obj.id in ids:
+                if (not all(math.isfinite(c) and abs(c) <= ABS_LIMIT_M for c in v) or not obj.id
+                        or obj.id in ids):
                     self.bad_scene_objects += 1
                     self.get_logger().warn(
-                        f"/scene: ignoring object {obj.id!r} (non-finite, empty or duplicate "
-                        f"id; {self.bad_scene_objects} so far)", throttle_duration_sec=self.throttle)
+                        f"/scene: ignoring object {obj.id!r} (non-finite or beyond "
+                        f"{ABS_LIMIT_M:g} m, empty or duplicate id; {self.bad_scene_objects} so "
+                        f"far)", throttle_duration_sec=self.throttle)
                     continue
                 ids.append(obj.id)
                 pos.append(v)
             tp, ts = msg.table_pose.position, msg.table_size
             center, size = (tp.x, tp.y, tp.z), (ts.x, ts.y, ts.z)
             box = None
-            if all(math.isfinite(c) for c in center + size) and min(size) > 0:
+            if all(math.isfinite(c) and abs(c) <= ABS_LIMIT_M for c in center + size) \
+                    and min(size) > 0:
                 box = workspace_box(center, size, self.margin, self.height)
             self.box = box
             self.goal_list = (ids, np.array(pos).reshape(-1, 3))
@@ -199,6 +216,9 @@ def _make_node_class():
                     self.publish_belief(h, self.get_clock().now().to_msg(), stale=False)
 
         def on_hand(self, h: str, msg) -> None:
+            self._guarded(f"/{h}/hand", self._on_hand, h, msg)
+
+        def _on_hand(self, h: str, msg) -> None:
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             p = (msg.point.x, msg.point.y, msg.point.z)
             now = self.now_s()

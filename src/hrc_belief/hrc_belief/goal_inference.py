@@ -49,6 +49,9 @@ DEFAULT_BETA = 4900.0
 # -E[ln(chi2_3 / 3)] = -(digamma(3/2) + ln(2/3)): turns a mean of log samples into ln sigma^2.
 _LOG_CHI2_3_BIAS = 0.3689
 
+# Coordinates beyond this (m) are rejected: far beyond any table, and squares stay finite.
+MAX_ABS_COORD = 1e6
+
 RESET_REASONS = ("start", "grasp", "target_removed", "rest", "turn", "gap", "manual")
 
 
@@ -152,8 +155,8 @@ class GoalInference:
         pos = np.asarray(goals, dtype=float).reshape(len(ids), 3) if ids else np.zeros((0, 3))
         if len(set(ids)) != len(ids):
             raise ValueError("goal ids must be unique")
-        if not np.all(np.isfinite(pos)):
-            raise ValueError("goal positions must be finite")
+        if not np.all(np.isfinite(pos)) or (pos.size and np.abs(pos).max() > MAX_ABS_COORD):
+            raise ValueError(f"goal positions must be finite and within {MAX_ABS_COORD:g} m")
         new = set(ids)
         removed = [g for g in self.goal_ids if g not in new]
         restart = None
@@ -214,6 +217,8 @@ class GoalInference:
         t = float(t)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(t)):
             raise ValueError("hand point and time must be finite")
+        if max(abs(x), abs(y), abs(z)) > MAX_ABS_COORD:
+            raise ValueError(f"hand point beyond {MAX_ABS_COORD:g} m")
         prm = self.params
         t_prev = self.t_last
         if t_prev is not None and t <= t_prev:

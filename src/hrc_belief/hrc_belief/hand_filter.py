@@ -2,7 +2,8 @@
 
 A point is dropped, with the reason counted, when it is not finite, in another frame, stamped
 too far in the past or future of the receiver's clock, not newer than the last accepted point
-of that hand (out of order or duplicate), or outside the workspace box.
+of that hand (out of order or duplicate), or outside the workspace box (and, box or not,
+beyond `abs_limit` from the origin).
 """
 from __future__ import annotations
 
@@ -18,8 +19,9 @@ class HandFilter:
     frame_id: str = "world"
     max_age_s: float = 1.0
     max_future_s: float = 0.5
-    box_lo: tuple | None = None          # workspace box; None: not known yet (no check)
+    box_lo: tuple | None = None          # workspace box; None: not known yet
     box_hi: tuple | None = None
+    abs_limit: float = 100.0             # m: always outside beyond this, box or not
     last_stamp: float | None = None
     accepted: int = 0
     dropped: dict = field(default_factory=lambda: {r: 0 for r in DROP_REASONS})
@@ -45,6 +47,8 @@ class HandFilter:
             return "future_stamp"
         if self.last_stamp is not None and stamp <= self.last_stamp:
             return "out_of_order"
+        if any(abs(float(c)) > self.abs_limit for c in p):
+            return "outside_workspace"
         if self.box_lo is not None and not all(
                 lo <= float(c) <= hi for c, lo, hi in zip(p, self.box_lo, self.box_hi)):
             return "outside_workspace"

@@ -178,7 +178,11 @@ def test_bad_input_raises_and_leaves_state():
         est.update(1.1, [math.nan, 0.0, 0.9])
     with pytest.raises(ValueError):
         est.update(0.5, [1.1, 0.0, 0.9])
-    assert est.points_in_reach == 1 and est.t_last == 1.0
+    with pytest.raises(ValueError):
+        est.update(1.2, [1e308, 0.0, 0.9])          # finite, but its square is not
+    with pytest.raises(ValueError):
+        est.set_goals(["a"], [[1e300, 0.0, 0.0]])
+    assert est.points_in_reach == 1 and est.t_last == 1.0 and est.goal_ids == ["a", "b"]
     with pytest.raises(ValueError):
         InferenceParams(beta=-1.0)
 

@@ -40,6 +40,9 @@ def test_hand_filter_counts_each_reason():
     for (stamp, p, frame), reason in cases:
         assert f.check(stamp, p, frame, now) == reason
     assert f.check(99.95, (1.1, 0.0, 0.9), "", now) is None           # empty frame: world
+    nobox = HandFilter("world")
+    assert nobox.check(99.96, (1e308, 0.0, 0.9), "world", now) == "outside_workspace"
+    assert nobox.check(99.96, (50.0, 0.0, 0.9), "world", now) is None  # no table box yet
     assert f.accepted == 2 and f.dropped_total == len(cases)
     assert f.dropped["out_of_order"] == 2 and f.dropped["non_finite"] == 2
 
