@@ -166,28 +166,39 @@ def test_garbage_scenes_and_points_do_not_kill_it(ros_graph):
     from builtin_interfaces.msg import Time
     g = ros_graph
     diags = g.collect("/diagnostics", DiagnosticArray, qos=reliable(20))
-    proc = start_tracker(g, "-p", "diagnostics_period_s:=0.2")
+    beliefs = g.collect("/human/goal_belief", GoalBelief, qos=reliable(50))
+    start_tracker(g, "-p", "diagnostics_period_s:=0.2")
     g.wait_for_subscriber("/human/hand", timeout=30)
     scene_pub = g.publisher("/scene", Scene, qos=reliable(1, transient_local=True))
-    hand_pub = g.publisher("/human/hand", PointStamped, qos=reliable(50))
+    hand_pub = g.publisher("/human/hand", PointStamped, qos=reliable(100))
+    # both directions matched before the burst: a sane scene and point get through first
+    scene_pub.publish(scene_msg(g))
+    diags.wait_for(lambda ms: diag(ms).get("goals") == "2", timeout=15)
+    send_and_wait(g, hand_pub, beliefs, (1.2, 0.0, 0.95))
     rng = random.Random(7)
     vals = [math.nan, math.inf, -math.inf, 0.0, 1e308, -1e308, 1.0, -5.0]
     for i in range(60):
         m = Scene()
         m.table_pose.position.x = rng.choice(vals)
         m.table_size.x, m.table_size.y, m.table_size.z = (rng.choice(vals) for _ in range(3))
-        for k in range(rng.randint(0, 50)):
+        for k in range(rng.randint(1, 50)):
             o = SceneObject(id=rng.choice(["", "a", f"c{k}"]), height=rng.choice(vals))
-            o.position.x, o.position.z = rng.choice(vals), rng.choice(vals)
+            o.position.x = math.nan if k == 0 else rng.choice(vals)
+            o.position.z = rng.choice(vals)
             m.objects.append(o)
+        m.human_ids = [rng.choice(["human", "", "x/y"])]
         scene_pub.publish(m)
         q = hand_msg(g, (rng.choice(vals), 0.0, rng.choice(vals + [0.9])),
                      frame=rng.choice(["world", "", "map"]))
         if rng.random() < 0.3:
             q.header.stamp = Time(sec=rng.randint(0, 2**31 - 1), nanosec=rng.randint(0, 10**9 - 1))
         hand_pub.publish(q)
-    scene_pub.publish(scene_msg(g))        # then a sane scene: it still works
-    d = diags.wait_for(lambda ms: diag(ms).get("goals") == "2"
-                       and int(diag(ms).get("dropped_total", 0)) > 0, timeout=15)
-    assert proc.alive()
-    assert int(diag(d)["bad_scene_objects"]) > 0
+    diags.wait_for(lambda ms: int(diag(ms).get("bad_scene_objects", 0)) > 0
+                   and int(diag(ms).get("dropped_total", 0)) > 0, timeout=15)
+    scene_pub.publish(scene_msg(g))        # then a sane scene and points: it still works
+    for k in range(40):                    # (a garbage scene may still be in flight at first)
+        m = send_and_wait(g, hand_pub, beliefs, (1.1 - 0.01 * k, 0.05, 0.95))
+        if list(m.goal_ids) == ["can_a", "can_b"]:
+            break
+    assert list(m.goal_ids) == ["can_a", "can_b"] and abs(sum(m.probabilities) - 1) < 1e-9
+    assert diag(diags.messages)["core_rejected"] == "0"     # the filter caught everything
