@@ -140,6 +140,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     decision_times = []
     target = -1
     step = 0
+    hands_prev = [world.hands[h].copy() for h in human_ids]
     try:
         while not world.done and world.elapsed < cfg.max_time_s:
             remaining_ids = set(world.remaining)
@@ -152,16 +153,17 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                     p[goal_index[gid]] = pr
                 probs.append(p)
             true_goals = [goal_index.get(m.goal_id, -1) for m in humans]
-            inp = PlannerInput(world.joint_positions, [world.hands[h] for h in human_ids],
-                               remaining, probs, true_goals)
+            hands_now = [world.hands[h].copy() for h in human_ids]
+            hand_vel = [(a - b) / cfg.control_dt for a, b in zip(hands_now, hands_prev)]
+            hands_prev = hands_now
+            inp = PlannerInput(world.joint_positions, hands_now, remaining, probs, true_goals,
+                               qdot=world.joint_velocities, hand_velocities=hand_vel)
             t0 = time.perf_counter()
             decision = planner.decide(inp)
             decision_times.append(time.perf_counter() - t0)
             if decision.kind == "brake":
                 brakes += 1
-                world.hold()
-            else:
-                world.command_trajectory(JOINT_NAMES, list(zip(decision.waypoints, decision.times)))
+            world.command_trajectory(JOINT_NAMES, list(zip(decision.waypoints, decision.times)))
             target = decision.target
             for _ in range(substeps):
                 hands = humans.step(world.dt, world.remaining)

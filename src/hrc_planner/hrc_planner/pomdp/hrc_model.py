@@ -55,14 +55,15 @@ class ModelParams:
     d_far: float = 0.35           # m
     hand_radius: float = 0.05     # m
     obs_grid: float = 0.05        # m, observation cell size
+    contact_margin: float = 0.02  # m: clearance below this counts as touching the hand
     rewards: Rewards = field(default_factory=Rewards)
     human: HumanMotion = field(default_factory=HumanMotion)
 
 
 class StateLayout:
     """Column indices of the state rows."""
-    U, V, S = 0, 1, 2
-    HUMAN0 = 3
+    U, V, S, SPEED, HEADING = 0, 1, 2, 3, 4
+    HUMAN0 = 5
     PER_HUMAN = 6  # x, y, z, goal, phase, timer
 
     def __init__(self, n_humans: int, n_cans: int):
@@ -97,7 +98,15 @@ class RoadmapArrays:
     """
 
     def __init__(self, nodes, ee, dist, next_hop, goal_nodes, goal_points, velocity_limits,
-                 capsule_a, capsule_b, capsule_r, clearance):
+                 capsule_a, capsule_b, capsule_r, clearance, acceleration_limits=None,
+                 home=None):
+        """dist, next_hop, goal_nodes: one row per can (G rows). home, optional, is
+        (dist_row (N,), next_hop_row (N,), node): the retreat target, appended as row G, so
+        the arrays hold G + 1 "targets" while goal_points and node_goal stay per can."""
+        if home is not None:
+            dist = np.vstack([dist, np.asarray(home[0], float)[None, :]])
+            next_hop = np.vstack([next_hop, np.asarray(home[1], np.int64)[None, :]])
+            goal_nodes = np.append(np.asarray(goal_nodes, np.int64), int(home[2]))
         self.nodes = np.asarray(nodes, dtype=np.float64)
         self.ee = np.asarray(ee, dtype=np.float64)
         self.dist = np.asarray(dist, dtype=np.float64)
@@ -105,6 +114,8 @@ class RoadmapArrays:
         self.goal_nodes = np.asarray(goal_nodes, dtype=np.int64)
         self.goal_points = np.asarray(goal_points, dtype=np.float64)
         self.vmax = np.asarray(velocity_limits, dtype=np.float64)
+        self.amax = (np.full_like(self.vmax, np.inf) if acceleration_limits is None
+                     else np.asarray(acceleration_limits, dtype=np.float64))
         self.cap_a = np.asarray(capsule_a, dtype=np.float64)   # (N, L, 3)
         self.cap_b = np.asarray(capsule_b, dtype=np.float64)
         self.cap_r = np.asarray(capsule_r, dtype=np.float64)   # (L,)
@@ -112,7 +123,8 @@ class RoadmapArrays:
         self.sphere_c, self.sphere_r = capsule_spheres(self.cap_a, self.cap_b, self.cap_r)
         n = len(self.nodes)
         self.node_goal = np.full(n, -1, dtype=np.int64)
-        self.node_goal[self.goal_nodes] = np.arange(len(self.goal_nodes))
+        self.n_cans = len(self.goal_points)
+        self.node_goal[self.goal_nodes[:self.n_cans]] = np.arange(self.n_cans)
         self.time_to_goal = self._path_times()
 
     @classmethod
@@ -122,7 +134,8 @@ class RoadmapArrays:
         clearance = robot.distance_to_scene(roadmap.nodes, scenario)
         points = np.array([can_grasp_point(scenario.can(cid)) for cid in roadmap.goal_ids])
         return cls(roadmap.nodes, roadmap.ee, roadmap.dist, roadmap.next_hop, roadmap.goal_nodes,
-                   points, robot.velocity_limits, a, b, r, clearance)
+                   points, robot.velocity_limits, a, b, r, clearance, robot.acceleration_limits,
+                   home=home_row(roadmap.indptr, roadmap.indices, roadmap.weights, roadmap.start_node))
 
     def edge_time(self, u, v):
         """Seconds to traverse edge u -> v with every joint at most at its speed limit."""
@@ -148,6 +161,18 @@ class RoadmapArrays:
                 break
             t = new
         return t
+
+
+def home_row(indptr, indices, weights, node):
+    """Distance to `node` and next hop toward it from every node (undirected roadmap)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+    n = len(indptr) - 1
+    graph = csr_matrix((np.asarray(weights, float), np.asarray(indices), np.asarray(indptr)), shape=(n, n))
+    dist, pred = dijkstra(graph, directed=False, indices=int(node), return_predecessors=True)
+    nxt = np.where(pred < 0, -1, pred).astype(np.int64)
+    nxt[int(node)] = -1
+    return dist, nxt, int(node)
 
 
 def capsule_spheres(a, b, r):
@@ -190,16 +215,21 @@ class HrcModel:
         self.rm = roadmap
         self.p = params or ModelParams()
         self.discount = self.p.discount
-        self.n_cans = len(roadmap.goal_nodes)
-        self.brake_action = self.n_cans
-        self.num_actions = self.n_cans + 1
+        self.n_cans = roadmap.n_cans
+        self.n_targets = len(roadmap.goal_nodes)           # cans, plus home if the roadmap has it
+        self.home_action = self.n_cans if self.n_targets > self.n_cans else None
+        self.brake_action = self.n_targets
+        self.num_actions = self.n_targets + 1
         self.dropoffs = np.asarray(human_dropoffs, dtype=np.float64).reshape(-1, 3)
         self.starts = np.asarray(human_starts, dtype=np.float64).reshape(-1, 3)
         self.n_humans = len(self.dropoffs)
         self.layout = StateLayout(self.n_humans, self.n_cans)
+        # Path speed change per step, as a fraction of the speed limit: the joint acceleration
+        # limit over the speed limit (the tightest joint), times dt.
+        self.accel_per_step = float(np.min(roadmap.amax / roadmap.vmax) * self.p.dt)
         self.max_hops = max_hops
         # Fewest steps between two different goals (for the upper bound's later cans).
-        gt = roadmap.time_to_goal[:, roadmap.goal_nodes]
+        gt = roadmap.time_to_goal[:self.n_cans][:, roadmap.goal_nodes[:self.n_cans]]
         off = gt[~np.eye(self.n_cans, dtype=bool)] if self.n_cans > 1 else np.array([np.inf])
         finite = off[np.isfinite(off)]
         self.min_goal_gap_steps = max(1, int(np.floor(finite.min() / self.p.dt))) if finite.size else 1
@@ -208,7 +238,7 @@ class HrcModel:
         # "rollout" leaves the solver to simulate default_action step by step.
         if leaf_value not in ("race", "rollout"):
             raise ValueError(f"leaf_value must be 'race' or 'rollout', got {leaf_value!r}")
-        self.lower_bound = self.race_value if leaf_value == "race" else None
+        self.lower_bound = self.leaf_lower_bound if leaf_value == "race" else None
         # Steps from each can's grasp node to every other can along the cached paths.
         self.goal_to_goal_steps = np.ceil(gt.T / self.p.dt - 1e-9)  # [from, to]
         width = 3 * (1 + self.n_humans) + self.n_cans
@@ -253,62 +283,13 @@ class HrcModel:
         act = np.broadcast_to(np.asarray(action, dtype=np.int64), (k,))
         rewards = np.full(k, p.rewards.time)
         remaining = self.remaining(s2)
-        goal = np.minimum(act, self.n_cans - 1)
-        wants_move = act < self.n_cans
-        valid_goal = wants_move & remaining[np.arange(k), goal]
+        goal = np.minimum(act, self.n_targets - 1)
+        valid_goal = (act < self.n_cans) & remaining[np.arange(k), np.minimum(act, self.n_cans - 1)]
+        if self.home_action is not None:
+            valid_goal |= act == self.home_action
         brake = ~valid_goal
         rewards[brake] += p.rewards.brake
-        u, v, s = self.arm_position(s2)
-        moved = np.zeros(k, dtype=bool)
-
-        idx = np.nonzero(valid_goal)[0]
-        if idx.size:
-            u_i, v_i, s_i, g_i = u[idx], v[idx], s[idx].copy(), goal[idx]
-            # Mid-edge: go on to v or turn back to u, whichever is shorter toward the goal.
-            mid = v_i != u_i
-            w = rm.edge_length(u_i, v_i)
-            fwd = (1.0 - s_i) * w + rm.dist[g_i, v_i]
-            back = s_i * w + rm.dist[g_i, u_i]
-            turn = mid & (back < fwd)
-            u_i, v_i = np.where(turn, v_i, u_i), np.where(turn, u_i, v_i)
-            s_i = np.where(turn, 1.0 - s_i, s_i)
-            budget = np.full(idx.size, p.dt)
-            active = np.ones(idx.size, dtype=bool)
-            start_cfg = rm.nodes[u_i] + s_i[:, None] * (rm.nodes[v_i] - rm.nodes[u_i])
-            for _ in range(self.max_hops):
-                at_node = active & (u_i == v_i)
-                arrived = at_node & (u_i == rm.goal_nodes[g_i])
-                active &= ~arrived
-                need_hop = at_node & active
-                nh = rm.next_hop[g_i, u_i]
-                stuck = need_hop & (nh < 0)
-                active &= ~stuck
-                need_hop &= ~stuck
-                v_i = np.where(need_hop, nh, v_i)
-                s_i = np.where(need_hop, 0.0, s_i)
-                if not active.any():
-                    break
-                t_edge = np.maximum(rm.edge_time(u_i, v_i), 1e-9)
-                left = (1.0 - s_i) * t_edge
-                finish = active & (budget >= left)
-                partial = active & ~finish
-                s_i = np.where(partial, s_i + budget / t_edge, s_i)
-                budget = np.where(finish, budget - left, np.where(partial, 0.0, budget))
-                # Nodes reached this hop: the arm now sits at v.
-                u_i = np.where(finish, v_i, u_i)
-                s_i = np.where(finish, 0.0, s_i)
-                # Passing a goal node of a remaining can takes that can.
-                ng = np.where(finish, rm.node_goal[u_i], -1)
-                take = ng >= 0
-                if take.any():
-                    rows = idx[take]
-                    still = s2[rows, L.cans0 + ng[take]] > 0.5
-                    s2[rows[still], L.cans0 + ng[take][still]] = 0.0
-                    rewards[rows[still]] += p.rewards.goal
-                active &= budget > 1e-12
-            end_cfg = rm.nodes[u_i] + s_i[:, None] * (rm.nodes[v_i] - rm.nodes[u_i])
-            moved[idx] = np.any(np.abs(end_cfg - start_cfg) > 1e-9, axis=1)
-            s2[idx, L.U], s2[idx, L.V], s2[idx, L.S] = u_i, v_i, s_i
+        moved = self._move_arm(s2, goal, valid_goal, rewards)
 
         # Humans, after the arm: the robot wins a can both reach in the same step.
         if self.n_humans:
@@ -318,14 +299,98 @@ class HrcModel:
 
         # Penalties at the new position.
         if self.n_humans:
-            near = self.min_hand_distance(s2) < p.d_hum
-            rewards[moved & near] += p.rewards.human
+            clearance = self.min_hand_distance(s2)
+            # R_hum for a moving arm within D_hum (the paper), and also for touching a hand
+            # while standing: the simulated human does not avoid the arm, so standing in its
+            # way is no excuse (the robot can retreat).
+            rewards[(moved & (clearance < p.d_hum)) | (clearance < p.contact_margin)] += p.rewards.human
         un, vn, sn = self.arm_position(s2)
         clear = np.minimum(rm.clearance[un], np.where(sn > 0, rm.clearance[vn], np.inf))
         rewards[clear < p.d_obs] += p.rewards.obstacle
         s2[:, L.step_col] += 1
         terminal = ~self.remaining(s2).any(axis=1)
         return s2, rewards, self.observe(s2), terminal
+
+    def _move_arm(self, s2, goal, valid_goal, rewards):
+        """Advance the arm one control step, in place; returns which scenarios moved.
+
+        The arm has a path speed f (a fraction of the joint speed limits) that changes by at
+        most accel_per_step per step: moving toward a can accelerates along its cached path,
+        SB (or moving toward a can that is gone) decelerates along the path the arm was on,
+        and turning back on an edge first brakes to (near) rest. So a brake is not instant,
+        as on the real arm: a moving arm near a hand keeps paying R_hum while it stops.
+        """
+        p, L, rm = self.p, self.layout, self.rm
+        k = len(s2)
+        u, v, s = self.arm_position(s2)
+        f = s2[:, L.SPEED]
+        heading = s2[:, L.HEADING].astype(np.int64)
+        dv = self.accel_per_step
+        # Which path to follow this step, and the new speed.
+        mid = v != u
+        g_safe = np.clip(goal, 0, self.n_targets - 1)
+        w = rm.edge_length(u, v)
+        fwd = (1.0 - s) * w + rm.dist[g_safe, v]
+        back = s * w + rm.dist[g_safe, u]
+        turn = valid_goal & mid & (back < fwd)
+        can_turn = f <= dv + 1e-9
+        go = valid_goal & (~turn | can_turn)
+        path_goal = np.where(go, goal, heading)
+        f_new = np.where(go, np.minimum(1.0, np.where(turn, dv, f + dv)), np.maximum(0.0, f - dv))
+        flip = go & turn
+        u, v = np.where(flip, v, u), np.where(flip, u, v)
+        s = np.where(flip, 1.0 - s, s)
+        f_start = np.where(flip, 0.0, f)
+        # Seconds of limit-speed motion: ramp from f_start to f_new at the acceleration limit,
+        # then hold f_new for the rest of the step (exact for a trapezoidal speed profile).
+        rate = dv / p.dt
+        t_ramp = np.minimum(np.abs(f_new - f_start) / rate, p.dt) if np.isfinite(rate) else 0.0
+        budget = 0.5 * (f_start + f_new) * t_ramp + f_new * (p.dt - t_ramp)
+        active = (budget > 1e-12) & (path_goal >= 0)
+        budget = np.where(active, budget, 0.0)
+        f_new = np.where(active | go, f_new, 0.0)
+        start_cfg = rm.nodes[u] + s[:, None] * (rm.nodes[v] - rm.nodes[u])
+        pg = np.clip(path_goal, 0, self.n_targets - 1)
+        rows_all = np.arange(k)
+        for _ in range(self.max_hops):
+            at_node = active & (u == v)
+            arrived = at_node & (u == rm.goal_nodes[pg])
+            active &= ~arrived
+            need_hop = at_node & active
+            nh = rm.next_hop[pg, u]
+            stuck = need_hop & (nh < 0)
+            active &= ~stuck
+            need_hop &= ~stuck
+            v = np.where(need_hop, nh, v)
+            s = np.where(need_hop, 0.0, s)
+            if not active.any():
+                break
+            t_edge = np.maximum(rm.edge_time(u, v), 1e-9)
+            left = (1.0 - s) * t_edge
+            finish = active & (budget >= left)
+            partial = active & ~finish
+            s = np.where(partial, s + budget / t_edge, s)
+            budget = np.where(finish, budget - left, np.where(partial, 0.0, budget))
+            u = np.where(finish, v, u)
+            s = np.where(finish, 0.0, s)
+            # Passing the grasp node of a remaining can takes that can.
+            ng = np.where(finish, rm.node_goal[u], -1)
+            take = ng >= 0
+            if take.any():
+                rows = rows_all[take]
+                cols = L.cans0 + ng[take]
+                still = s2[rows, cols] > 0.5
+                s2[rows[still], cols[still]] = 0.0
+                rewards[rows[still]] += p.rewards.goal
+            active &= budget > 1e-12
+        end_cfg = rm.nodes[u] + s[:, None] * (rm.nodes[v] - rm.nodes[u])
+        moved = np.any(np.abs(end_cfg - start_cfg) > 1e-9, axis=1)
+        # An arm that reached its goal node or a dead end is at rest there.
+        f_new = np.where(moved, f_new, 0.0)
+        s2[:, L.U], s2[:, L.V], s2[:, L.S] = u, v, s
+        s2[:, L.SPEED] = f_new
+        s2[:, L.HEADING] = np.where(go, goal, heading)
+        return moved
 
     def _step_human(self, s2, h, u):
         p, L = self.p, self.layout
@@ -388,9 +453,29 @@ class HrcModel:
         """(K, G) control steps to reach each can along its roadmap path from where the arm is."""
         u, v, s = self.arm_position(states)
         rm = self.rm
-        t_u = rm.time_to_goal[:, u].T + (s * rm.edge_time(u, v))[:, None]
-        t_v = rm.time_to_goal[:, v].T + ((1.0 - s) * rm.edge_time(u, v))[:, None]
+        tt = rm.time_to_goal[:self.n_cans]
+        t_u = tt[:, u].T + (s * rm.edge_time(u, v))[:, None]
+        t_v = tt[:, v].T + ((1.0 - s) * rm.edge_time(u, v))[:, None]
         return np.ceil(np.minimum(t_u, t_v) / self.p.dt - 1e-9)
+
+    def arrival_steps(self, states):
+        """(K, G) control steps to each can from the arm's place *and speed*.
+
+        steps_to_goals at full speed, plus the steps lost ramping up to full speed; a can
+        whose path turns back on the current edge first needs the arm to stop. Used by the
+        rollout policy and the leaf value so that a change of target costs what it costs the
+        real arm (the upper bound keeps the optimistic steps_to_goals).
+        """
+        L, rm = self.layout, self.rm
+        base = self.steps_to_goals(states)
+        u, v, s = self.arm_position(states)
+        f = states[:, L.SPEED]
+        dv = min(self.accel_per_step, 1.0)
+        tt = rm.time_to_goal[:self.n_cans]
+        w = rm.edge_time(u, v)
+        turn = (u != v)[:, None] & ((s * w)[:, None] + tt[:, u].T < ((1.0 - s) * w)[:, None] + tt[:, v].T)
+        ramp = np.where(turn, (f / dv + 0.5 / dv)[:, None], (0.5 * (1.0 - f) / dv)[:, None])
+        return base + np.ceil(ramp - 1e-9)
 
     def default_action(self, states, depth=0, groups=None):
         """The paper's rollout policy: follow the roadmap to a can, stop while a hand is near.
@@ -400,7 +485,7 @@ class HrcModel:
         quantities (arm, hands, remaining cans), never a hidden goal.
         """
         remaining = self.remaining(states)
-        steps = np.where(remaining, self.steps_to_goals(states), np.inf)
+        steps = np.where(remaining, self.arrival_steps(states), np.inf)
         for h in range(self.n_humans):
             hand = states[:, self.layout.hand(h)]
             d = np.linalg.norm(self.rm.goal_points[None, :, :] - hand[:, None, :], axis=2)
@@ -434,6 +519,19 @@ class HrcModel:
         terms = np.where(i < n_rem[:, None], g ** (steps[:, None] - 1 + i * gap), 0.0)
         return self.p.rewards.goal * terms.sum(axis=1)
 
+    def leaf_lower_bound(self, states):
+        """One simulated step of the rollout policy, then its plan's value (race_value).
+
+        The simulated step carries the immediate danger (R_hum, contact) that the analytic
+        tail leaves out, so a hand about to touch the arm lowers the leaf's value as it lowers
+        every action's backed-up value; without it the leaf estimate could sit above the
+        children's upper bounds and end the search after one trial.
+        """
+        a = self.default_action(states)
+        nxt, r, _, term = self.step(states, a, np.full(len(states), 0.5))
+        tail = np.where(term, 0.0, self.race_value(nxt))
+        return r + self.discount * tail
+
     def race_value(self, states, cans_ahead: int = 4):
         """Value of the rollout policy's plan, computed instead of simulated.
 
@@ -449,7 +547,7 @@ class HrcModel:
         rows = np.arange(k)
         g = self.discount
         remaining = self.remaining(states).copy()
-        steps = np.where(remaining, self.steps_to_goals(states), np.inf)
+        steps = np.where(remaining, self.arrival_steps(states), np.inf)
         human_eta = np.full((k, self.n_cans), np.inf)
         speed_steps = self.p.human.speed * self.p.dt
         for h in range(self.n_humans):
@@ -494,12 +592,16 @@ class HrcModel:
     def recover_belief(self, rng, n, action, obs):
         return None
 
-    def make_particles(self, rng, n, arm_uvs, hands, remaining, goal_probs, phases=None):
-        """n particles: the observed arm, hands and cans; each hand's hidden goal drawn from
-        its goal belief (probabilities over can indices, zero for cans that are gone)."""
+    def make_particles(self, rng, n, arm_uvs, hands, remaining, goal_probs, phases=None,
+                       speed=0.0, heading=-1):
+        """n particles: the observed arm (roadmap place, path speed fraction, the can it was
+        heading for), hands and cans; each hand's hidden goal drawn from its goal belief
+        (probabilities over can indices, zero for cans that are gone)."""
         L = self.layout
         x = np.zeros((n, L.width))
         x[:, L.U], x[:, L.V], x[:, L.S] = arm_uvs
+        x[:, L.SPEED] = speed
+        x[:, L.HEADING] = heading
         rem = np.asarray(remaining, dtype=bool)
         x[:, L.cans] = rem
         for h in range(self.n_humans):
@@ -512,7 +614,13 @@ class HrcModel:
                 x[:, L.phase(h)] = IDLE
                 continue
             x[:, L.goal(h)] = rng.choice(self.n_cans, size=n, p=probs / probs.sum())
-            x[:, L.phase(h)] = REACH if phases is None else phases[h]
+            phase = REACH if phases is None else phases[h]
+            x[:, L.phase(h)] = phase
+            if phase == GRASP:
+                # Resting at a can: it is that can, about to be taken.
+                d = np.linalg.norm(self.rm.goal_points - np.asarray(hands[h], float), axis=1)
+                x[:, L.goal(h)] = int(np.argmin(np.where(rem, d, np.inf)))
+                x[:, L.timer(h)] = 0.5 * self.p.human.linger
         return x
 
 

@@ -27,6 +27,8 @@ class PlannerInput:
     remaining: np.ndarray              # (G,) bool over the model's can order
     goal_probs: list                   # per human: (G,) goal probabilities
     true_goals: list | None = None     # per human: can index (oracle only)
+    qdot: np.ndarray | None = None     # (6,) measured joint velocities (None: at rest)
+    hand_velocities: list | None = None  # per human: (3,) m/s from the last hand points
 
 
 @dataclass
@@ -97,47 +99,105 @@ class Planner:
         self.locator = RoadmapLocator(model.rm.nodes, indptr, indices)
         self.lookahead = lookahead_steps
         self.off_roadmap = 0
+        self.heading = -1      # the can the last motion command went for
 
-    def arm_state(self, q):
+    def arm_state(self, q, qdot=None):
+        """(u, v, s) on the roadmap, oriented along the measured motion, and the path speed
+        as a fraction of the speed limits."""
         u, v, s, residual = self.locator.locate(q)
         if residual > self.locator.tol:
             self.off_roadmap += 1
-        return (u, v, s), residual
+        speed = 0.0
+        if qdot is not None:
+            qdot = np.asarray(qdot, dtype=float)
+            speed = float(np.clip(np.max(np.abs(qdot) / self.model.rm.vmax), 0.0, 1.0))
+            if u != v and float(np.dot(qdot, self.model.rm.nodes[v] - self.model.rm.nodes[u])) < 0:
+                u, v, s = v, u, 1.0 - s
+        return (u, v, s), speed
 
-    def waypoints(self, uvs, action, q_now):
-        """Joint positions after 1..lookahead control steps of `action` (arm only)."""
+    def particles(self, inp, n, rng, probs=None):
+        uvs, speed = self.arm_state(inp.q, inp.qdot)
         m = self.model
-        x = np.zeros((1, m.layout.width))
-        x[0, :3] = uvs
+        live = self.heading == m.home_action or (0 <= self.heading < m.n_cans and inp.remaining[self.heading])
+        heading = self.heading if live else -1
+        if heading < 0 and speed > 0:
+            heading = self._nearest_goal(uvs, inp.remaining)
+        x = self.model.make_particles(rng, n, uvs, inp.hands, inp.remaining,
+                                      probs if probs is not None else inp.goal_probs,
+                                      phases=self.hand_phases(inp), speed=speed, heading=heading)
+        return uvs, x
+
+    def hand_phases(self, inp):
+        """Each hand's phase as far as its motion tells: carrying when it moves toward its
+        drop-off, grasping when it rests at a can, otherwise reaching (goal from the belief)."""
+        from hrc_planner.pomdp.hrc_model import CARRY, GRASP, REACH
+        m = self.model
+        phases = []
+        for h in range(m.n_humans):
+            hand = np.asarray(inp.hands[h], float)
+            vel = None if inp.hand_velocities is None else inp.hand_velocities[h]
+            phase = REACH
+            if vel is not None:
+                vel = np.asarray(vel, float)
+                speed = float(np.linalg.norm(vel))
+                to_drop = m.dropoffs[h] - hand
+                dd = float(np.linalg.norm(to_drop))
+                if speed > 0.1 and dd > 0.05 and float(vel @ to_drop) > 0.9 * speed * dd:
+                    phase = CARRY
+                elif speed < 0.1:
+                    near = np.linalg.norm(m.rm.goal_points - hand, axis=1) < 1.5 * m.p.d_g
+                    if np.any(near & np.asarray(inp.remaining, bool)):
+                        phase = GRASP
+            phases.append(phase)
+        return phases
+
+    def _nearest_goal(self, uvs, remaining):
+        steps = self.model.rm.dist[:self.model.n_cans, uvs[0]].copy()
+        steps[~np.asarray(remaining, bool)] = np.inf
+        return int(np.argmin(steps)) if np.isfinite(steps).any() else -1
+
+    def waypoints(self, particle, action):
+        """Joint positions along the arm's path for the next control steps of `action`.
+
+        Moving: `lookahead` steps, the world's tracker then follows the path at the limits.
+        Braking: the stopping path until the model's speed reaches zero, so the arm stops on
+        its path instead of being pulled back to where the brake began.
+        """
+        m = self.model
+        x = particle[None, :].copy()
         x[0, m.layout.cans] = 1.0
-        if m.n_humans:
-            for h in range(m.n_humans):
-                x[0, m.layout.hand(h)] = 1e3   # far away: humans play no part in the arm's path
-                x[0, m.layout.phase(h)] = 3
+        for h in range(m.n_humans):
+            x[0, m.layout.hand(h)] = 1e3   # far away: humans play no part in the arm's path
+            x[0, m.layout.phase(h)] = 3
         pts = []
-        for _ in range(self.lookahead):
+        n = self.lookahead if action != m.brake_action else int(np.ceil(1.0 / m.accel_per_step)) + 1
+        for _ in range(max(1, n)):
             x, _, _, _ = m.step(x, action, np.zeros(1))
             x[0, m.layout.cans] = 1.0
             pts.append(m.arm_config(x)[0])
+            if action == m.brake_action and x[0, m.layout.SPEED] <= 0.0:
+                break
         pts = np.array(pts)
-        times = m.p.dt * np.arange(1, len(pts) + 1)
-        if np.allclose(pts, pts[0]) and np.linalg.norm(pts[0] - q_now) < 1e-9:
-            pts, times = q_now[None, :].copy(), np.array([m.p.dt])
-        return pts, times
+        keep = np.concatenate([[True], np.any(np.abs(np.diff(pts, axis=0)) > 1e-9, axis=1)])
+        pts = pts[keep]
+        return pts, m.p.dt * np.arange(1, len(pts) + 1)
 
     def brake(self, q, t0, reason=""):
         return Decision(self.model.brake_action, "brake", -1, np.asarray(q, float)[None, :].copy(),
                         np.array([self.model.p.dt]), time.perf_counter() - t0, {"reason": reason})
 
-    def finish(self, action, uvs, q, t0, stats=None):
+    def finish(self, action, particle, q, t0, stats=None):
         m = self.model
+        pts, times = self.waypoints(particle, action)
         if action == m.brake_action:
-            d = self.brake(q, t0)
-            d.stats.update(stats or {})
-            return d
-        pts, times = self.waypoints(uvs, action, np.asarray(q, float))
-        return Decision(int(action), "move_to_goal", int(action), pts, times,
-                        time.perf_counter() - t0, stats or {})
+            kind, target = "brake", -1
+        elif action == m.home_action:
+            kind, target = "retreat", -1
+            self.heading = int(action)
+        else:
+            kind, target = "move_to_goal", int(action)
+            self.heading = int(action)
+        return Decision(int(action), kind, target, pts, times, time.perf_counter() - t0, stats or {})
 
     def decide(self, inp: PlannerInput) -> Decision:
         raise NotImplementedError
@@ -166,7 +226,6 @@ class DespotPlanner(Planner):
     def decide(self, inp: PlannerInput) -> Decision:
         t0 = time.perf_counter()
         m = self.model
-        uvs, _ = self.arm_state(inp.q)
         if not np.any(inp.remaining):
             return self.brake(inp.q, t0, "no cans left")
         probs = inp.goal_probs
@@ -178,8 +237,7 @@ class DespotPlanner(Planner):
                 if g is not None and 0 <= g < m.n_cans and inp.remaining[g]:
                     p[g] = 1.0
                 probs.append(p)
-        particles = m.make_particles(self.rng, self.num_particles, uvs, inp.hands,
-                                     inp.remaining, probs)
+        uvs, particles = self.particles(inp, self.num_particles, self.rng, probs)
         res = self.solver.search(particles, self.rng, time_budget=self.time_budget,
                                  max_trials=self.max_trials, start_time=t0)
         st = res.stats
@@ -187,7 +245,7 @@ class DespotPlanner(Planner):
                  "tree_nodes": st.belief_nodes, "tree_depth": st.max_depth,
                  "root_lower": st.root_lower, "root_upper": st.root_upper,
                  "used_default": st.used_default}
-        return self.finish(res.action, uvs, inp.q, t0, stats)
+        return self.finish(res.action, particles[0], inp.q, t0, stats)
 
 
 class GreedyPlanner(Planner):
@@ -197,12 +255,11 @@ class GreedyPlanner(Planner):
 
     def decide(self, inp: PlannerInput) -> Decision:
         t0 = time.perf_counter()
-        uvs, _ = self.arm_state(inp.q)
         if not np.any(inp.remaining):
             return self.brake(inp.q, t0, "no cans left")
-        x = self.model.make_particles(np.random.default_rng(0), 1, uvs, inp.hands, inp.remaining,
-                                      [np.asarray(inp.remaining, float)] * self.model.n_humans)
-        return self.finish(int(self.model.default_action(x)[0]), uvs, inp.q, t0)
+        _, x = self.particles(inp, 1, np.random.default_rng(0),
+                              [np.asarray(inp.remaining, float)] * self.model.n_humans)
+        return self.finish(int(self.model.default_action(x)[0]), x[0], inp.q, t0)
 
 
 class PredictThenActPlanner(Planner):
@@ -247,7 +304,7 @@ class PredictThenActPlanner(Planner):
     def decide(self, inp: PlannerInput) -> Decision:
         t0 = time.perf_counter()
         m = self.model
-        uvs, _ = self.arm_state(inp.q)
+        uvs, _ = self.arm_state(inp.q, inp.qdot)
         if not np.any(inp.remaining):
             return self.brake(inp.q, t0, "no cans left")
         blocked, predicted = self._blocked_nodes(inp)
@@ -261,7 +318,11 @@ class PredictThenActPlanner(Planner):
         candidates = [c for c in range(m.n_cans)
                       if inp.remaining[c] and c not in predicted and np.isfinite(dist[m.rm.goal_nodes[c]])]
         if not candidates:
-            return self.brake(inp.q, t0, "no free path")
+            _, x = self.particles(inp, 1, np.random.default_rng(0),
+                                  [np.asarray(inp.remaining, float)] * m.n_humans)
+            d = self.finish(m.brake_action, x[0], inp.q, t0)
+            d.stats["reason"] = "no free path"
+            return d
         c = min(candidates, key=lambda c: dist[m.rm.goal_nodes[c]])
         # Path u -> goal node of c; waypoints at the speed limit along it.
         path = [int(m.rm.goal_nodes[c])]
