@@ -9,6 +9,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'README.md']),
+        ('share/' + package_name + '/config', ['config/planner.yaml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -19,6 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'bench_despot = hrc_planner.bench_despot:main',
+            'planner = hrc_planner.planner_node:main',
         ],
     },
 )
