@@ -3,16 +3,18 @@
 # is cleared (or a timeout), stop everything cleanly and print a summary.
 #
 # Usage: scripts/run_stack.sh [--scenario NAME|PATH] [--seed N] [--timeout S] [--out DIR]
-#                             [--render[=gif|mp4]] [--skip-setup] [--help]
+#                             [--algorithm NAME] [--render[=gif|mp4]] [--skip-setup] [--help]
 #   --scenario   hrc_prm scenario name (default, cans12, cans24, two_humans) or YAML path
 #                (default: default)
 #   --seed       episode seed (default: 0)
 #   --timeout    seconds to wait for the task to finish (default: 120)
 #   --out        output folder (default: runs/<UTC timestamp>/): summary.json, trace.jsonl,
 #                logs/<node>.log, and with --render episode.gif (or .mp4) and frame.png
+#   --algorithm  planner: despot (default), predict_then_act, greedy, oracle, or none (no
+#                belief tracker and planner: the arm holds its home pose)
 #   --render     render the episode offline (TinyRenderer) after the run
 #   --skip-setup do not run scripts/setup.sh first (for repeated runs while developing)
-# Nodes at this stage: world, human (the arm holds its home pose). Environment:
+# Nodes: world, human, belief_tracker, planner. Environment:
 # HRC_DOMAIN_ID forces the ROS domain id (default: a free one in 1..100, locked while running).
 # Exit status: 0 when the table was cleared, 1 when not (timeout or a node died), 2 on bad usage.
 set -euo pipefail
@@ -24,6 +26,7 @@ TIMEOUT=120
 OUT=""
 RENDER=""
 SKIP_SETUP=0
+ALGORITHM=despot
 
 usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
 die_usage() { printf 'run_stack.sh: %s (see --help)\n' "$*" >&2; exit 2; }
@@ -39,6 +42,8 @@ while [ $# -gt 0 ]; do
     --timeout=*) TIMEOUT="${1#*=}"; shift ;;
     --out) need_value "$@"; OUT="$2"; shift 2 ;;
     --out=*) OUT="${1#*=}"; shift ;;
+    --algorithm) need_value "$@"; ALGORITHM="$2"; shift 2 ;;
+    --algorithm=*) ALGORITHM="${1#*=}"; shift ;;
     --render) RENDER=gif; shift ;;
     --render=gif|--render=mp4) RENDER="${1#*=}"; shift ;;
     --skip-setup) SKIP_SETUP=1; shift ;;
@@ -46,6 +51,8 @@ while [ $# -gt 0 ]; do
     *) die_usage "unknown option '$1'" ;;
   esac
 done
+case "$ALGORITHM" in despot|predict_then_act|greedy|oracle|none) ;;
+  *) die_usage "--algorithm must be despot, predict_then_act, greedy, oracle or none, got '$ALGORITHM'" ;; esac
 [[ "$SEED" =~ ^[0-9]+$ ]] || die_usage "--seed must be a non-negative integer, got '$SEED'"
 [[ "$TIMEOUT" =~ ^[0-9]+([.][0-9]+)?$ ]] || die_usage "--timeout must be a number of seconds, got '$TIMEOUT'"
 
@@ -70,9 +77,9 @@ PY="${HRC_VENV:-$ROOT/.venv}/bin/python"
 LIB="$ROOT/install"
 exe() { printf '%s/%s/lib/%s/%s' "$LIB" "$1" "$1" "$2"; }
 
-# The planner needs the roadmap; the world and human of this stage do not, so a failure is
-# fatal only once a node of the stack uses it (ROADMAP_REQUIRED=1).
-ROADMAP_REQUIRED=0
+# The planner needs the roadmap; without a planner (--algorithm none) a failure is a warning.
+ROADMAP_REQUIRED=1
+[ "$ALGORITHM" = none ] && ROADMAP_REQUIRED=0
 if [ -x "$(exe hrc_prm build_roadmap)" ]; then
   say "roadmap cache for '$SCENARIO' (built only if missing or stale)"
   if "$(exe hrc_prm build_roadmap)" --scenario "$SCENARIO" > "$LOGS/build_roadmap.log" 2>&1; then
@@ -148,6 +155,11 @@ say "scenario '$SCENARIO', seed $SEED, ROS_DOMAIN_ID=$DOMAIN (localhost), timeou
 start_node world "$(exe hrc_sim world)" --ros-args -p "scenario:=$SCENARIO" \
   -p "summary_path:=$WORLD_SUMMARY" -p "trace_path:=$OUT/trace.jsonl"
 start_node human "$(exe hrc_sim human)" --ros-args -p "scenario:=$SCENARIO" -p "seed:=$SEED"
+if [ "$ALGORITHM" != none ]; then
+  start_node belief_tracker "$(exe hrc_belief belief_tracker)" --ros-args -p "human_ids:=['*']"
+  start_node planner "$(exe hrc_planner planner)" --ros-args -p "scenario:=$SCENARIO" \
+    -p "algorithm:=$ALGORITHM" -p "seed:=$SEED"
+fi
 
 # --- wait until done, a node dies, or the timeout ---------------------------------------------
 STATUS=timeout
@@ -179,11 +191,11 @@ fi
 
 T_END=$(date +%s.%N)
 "$PY" - "$OUT" "$STATUS" "$SCENARIO" "$SEED" "$TIMEOUT" "$DOMAIN" "$T_START" "$T_END" \
-    "$RENDERED" <<'PYEOF'
+    "$RENDERED" "$ALGORITHM" "${NAMES[*]}" <<'PYEOF'
 import json, math, sys
 from pathlib import Path
 
-out, status, scenario, seed, timeout, domain, t0, t1, rendered = sys.argv[1:10]
+out, status, scenario, seed, timeout, domain, t0, t1, rendered, algorithm, names = sys.argv[1:12]
 out = Path(out)
 world = {}
 try:
@@ -210,7 +222,8 @@ summary = {
     "remaining": world.get("remaining"),
     "taken": world.get("taken", []),
     "ros_domain_id": int(domain),
-    "nodes": ["world", "human"],
+    "algorithm": algorithm,
+    "nodes": names.split(),
     "logs": str(out / "logs"),
     "trace": str(out / "trace.jsonl"),
     "render": rendered or None,
@@ -223,7 +236,7 @@ def fmt(v, unit=""):
 ev = summary["safety_events"]
 lines = [
     "=" * 64,
-    f" hrc run: scenario {summary['scenario']!r}, seed {summary['seed']}  ->  {status.upper()}",
+    f" hrc run: scenario {summary['scenario']!r}, seed {summary['seed']}, planner {algorithm}  ->  {status.upper()}",
     "=" * 64,
     f" table cleared     : {'yes' if summary['done'] else 'no'}"
     + (f" ({len(summary['remaining'] or [])} cans left)" if not summary['done'] else ""),

@@ -166,8 +166,11 @@ def main(argv=None) -> int:
             self.human_ids = [h.id for h in self.scenario.humans]
             self.joint_index = None
             self.q = None
+            self.qdot = None
             self.t_joint = -math.inf
             self.hands = {h: None for h in self.human_ids}
+            self.hand_vel = {h: np.zeros(3) for h in self.human_ids}
+            self.hand_stamp = {h: None for h in self.human_ids}
             self.t_hand = {h: -math.inf for h in self.human_ids}
             self.beliefs = {h: None for h in self.human_ids}
             self.true_goal = {h: "" for h in self.human_ids}
@@ -216,6 +219,8 @@ def main(argv=None) -> int:
                 self.warn("rejected_joint_states", "joint state with NaN/inf or wrong length dropped")
                 return
             self.q = pos[self.joint_index]
+            vel = np.asarray(msg.velocity, dtype=float)
+            self.qdot = vel[self.joint_index] if len(vel) == len(msg.name) and np.all(np.isfinite(vel)) else None
             self.t_joint = time.monotonic()
 
         def on_hand(self, h, msg):
@@ -224,7 +229,18 @@ def main(argv=None) -> int:
                 self.counters["rejected_hands"] += 1
                 self.warn("rejected_hands", f"{h}: hand point {p.tolist()} dropped (NaN/inf or outside the workspace)")
                 return
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            last, t_last = self.hands[h], self.hand_stamp[h]
+            if last is not None and t_last is not None:
+                if stamp <= t_last:
+                    self.counters["rejected_hands"] += 1
+                    self.warn("rejected_hands", f"{h}: hand point stamped {stamp:.3f} not after {t_last:.3f}, dropped")
+                    return
+                if stamp - t_last < 0.5:
+                    # Low-pass: the hand's phase (reach / grasp / carry) is read off this.
+                    self.hand_vel[h] = 0.7 * self.hand_vel[h] + 0.3 * (p - last) / (stamp - t_last)
             self.hands[h] = p
+            self.hand_stamp[h] = stamp
             self.t_hand[h] = time.monotonic()
 
         def on_belief(self, h, msg):
@@ -261,19 +277,25 @@ def main(argv=None) -> int:
                 stale = [h for h in self.human_ids if now - self.t_hand[h] > p["hand_timeout_s"]]
                 if stale:
                     reason = f"stale hand {','.join(stale)}"
+            remaining = np.array([g in self.remaining for g in self.goal_ids])
             if reason:
                 if self.q is not None:
                     self.counters["stale_brakes"] += 1
                     self.warn("stale_brakes", f"braking: {reason}")
-                    self.command(self.q[None, :], np.array([p["control_period_s"]]))
+                    hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)
+                             for h in self.human_ids]
+                    dec = self.planner.stop(PlannerInput(self.q.copy(), hands, remaining,
+                                                         [remaining.astype(float)] * len(hands),
+                                                         qdot=self.qdot), reason)
+                    self.command(dec.waypoints, dec.times)
                 self.status("brake", "", -1, 0.0, {}, reason)
                 return
-            remaining = np.array([g in self.remaining for g in self.goal_ids])
             probs = [self.beliefs[h] if self.beliefs[h] is not None else remaining.astype(float)
                      for h in self.human_ids]
             true_goals = [self.goal_index.get(self.true_goal[h], -1) for h in self.human_ids]
             inp = PlannerInput(self.q.copy(), [self.hands[h] for h in self.human_ids],
-                               remaining, probs, true_goals)
+                               remaining, probs, true_goals, qdot=self.qdot,
+                               hand_velocities=[self.hand_vel[h] for h in self.human_ids])
             dec = self.planner.decide(inp)
             self.counters["decisions"] += 1
             if dec.kind == "brake":

@@ -199,6 +199,15 @@ class Planner:
             self.heading = int(action)
         return Decision(int(action), kind, target, pts, times, time.perf_counter() - t0, stats or {})
 
+    def stop(self, inp: PlannerInput, reason: str = "") -> Decision:
+        """The brake without planning: the stopping path along the arm's current motion."""
+        t0 = time.perf_counter()
+        probs = [np.asarray(inp.remaining, float)] * self.model.n_humans
+        _, x = self.particles(inp, 1, np.random.default_rng(0), probs)
+        d = self.finish(self.model.brake_action, x[0], inp.q, t0)
+        d.stats["reason"] = reason
+        return d
+
     def decide(self, inp: PlannerInput) -> Decision:
         raise NotImplementedError
 
