@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -28,6 +28,8 @@ class EpisodeConfig:
     num_scenarios: int = 48
     search_depth: int = 40
     pruning: float = 0.0
+    r_hum: float = -500.0            # R_hum of the planner's model
+    d_hum_margin: float = 0.0        # m added to the scenario's D_hum in the planner's model
     # Roadmap (cached; see hrc_prm.roadmap.load_or_build)
     n_prm: int = 1000
     k: int = 10
@@ -113,8 +115,9 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     human_ids = [h.id for h in sc.humans]
 
     mp = model_params_for(sc, cfg.control_dt)
-    mp = type(mp)(**{**mp.__dict__, "human": HumanMotion(speed=cfg.human_speed,
-                                                          noise=cfg.human_noise)})
+    mp = replace(mp, d_hum=mp.d_hum + cfg.d_hum_margin,
+                 rewards=replace(mp.rewards, human=cfg.r_hum),
+                 human=HumanMotion(speed=cfg.human_speed, noise=cfg.human_noise))
     model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp)
     planner = make_planner(
         cfg.algorithm, model, rm,

@@ -158,6 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="DESPOT scenarios K")
     ap.add_argument("--depth", type=int, default=EpisodeConfig.search_depth, help="DESPOT depth")
     ap.add_argument("--pruning", type=float, default=0.0, help="DESPOT lambda")
+    ap.add_argument("--r-hum", type=float, default=EpisodeConfig.r_hum, help="R_hum of the planner's model")
+    ap.add_argument("--d-hum-margin", type=float, default=EpisodeConfig.d_hum_margin,
+                    help="m added to D_hum in the planner's model")
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
     ap.add_argument("--human-speed", type=float, default=EpisodeConfig.human_speed)
@@ -184,6 +187,7 @@ def main(argv=None) -> int:
         scenario=args.scenario, max_time_s=args.max_time,
         trials_per_step=args.trials_per_step or None, time_per_step_s=args.time_per_step,
         num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
+        r_hum=args.r_hum, d_hum_margin=args.d_hum_margin,
         human_speed=args.human_speed, human_noise=args.human_noise,
         erratic_switch_prob=args.erratic, cache_dir=args.cache_dir)
     seeds = episode_seeds(args.seed, args.episodes)

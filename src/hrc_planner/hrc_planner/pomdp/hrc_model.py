@@ -520,17 +520,19 @@ class HrcModel:
         return self.p.rewards.goal * terms.sum(axis=1)
 
     def leaf_lower_bound(self, states):
-        """One simulated step of the rollout policy, then its plan's value (race_value).
+        """The rollout policy's plan value (race_value), less the danger the leaf is already in.
 
-        The simulated step carries the immediate danger (R_hum, contact) that the analytic
-        tail leaves out, so a hand about to touch the arm lowers the leaf's value as it lowers
-        every action's backed-up value; without it the leaf estimate could sit above the
+        A leaf whose arm moves within D_hum of a hand, or touches one, pays R_hum now, as
+        every action from it would; without this term the leaf estimate could sit above its
         children's upper bounds and end the search after one trial.
         """
-        a = self.default_action(states)
-        nxt, r, _, term = self.step(states, a, np.full(len(states), 0.5))
-        tail = np.where(term, 0.0, self.race_value(nxt))
-        return r + self.discount * tail
+        value = self.race_value(states)
+        if self.n_humans:
+            clearance = self.min_hand_distance(states)
+            moving = states[:, self.layout.SPEED] > 0
+            danger = (moving & (clearance < self.p.d_hum)) | (clearance < self.p.contact_margin)
+            value = value + np.where(danger, self.p.rewards.human, 0.0)
+        return value
 
     def race_value(self, states, cans_ahead: int = 4):
         """Value of the rollout policy's plan, computed instead of simulated.
