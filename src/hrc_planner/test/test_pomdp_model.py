@@ -152,3 +152,48 @@ def test_uniform_stream_is_in_range_and_spread():
     assert abs(u.mean() - 0.5) < 0.02
     z = prng.normals(u)
     assert abs(z.std() - 1) < 0.1
+
+
+def accel_model(amax=2 * np.pi):
+    rm = line_roadmap()
+    rm.amax = np.full(6, amax)
+    return HrcModel(rm, [(5.0, 5.0, 0.9)], [(5.0, 6.0, 0.9)], ModelParams())
+
+
+def test_with_acceleration_limits_the_arm_ramps_up_and_a_brake_is_not_instant():
+    m = accel_model()
+    x = particles(m, n=2)
+    q0 = m.arm_config(x)[0, 0]
+    x1, _, _, _ = m.step(x, 1, np.full(2, 0.5))
+    first = m.arm_config(x1)[0, 0] - q0
+    assert 0 < first < np.pi * 0.1 * 0.6            # from rest: well below the speed limit
+    assert x1[0, m.layout.SPEED] == pytest.approx(m.accel_per_step)
+    for _ in range(4):
+        x1, _, _, _ = m.step(x1, 1, np.full(2, 0.5))
+    assert x1[0, m.layout.SPEED] == pytest.approx(1.0)
+    q_brake = m.arm_config(x1)[0, 0]
+    x2, r, _, _ = m.step(x1, m.brake_action, np.full(2, 0.5))
+    assert m.arm_config(x2)[0, 0] > q_brake          # still moving on while it brakes
+    assert x2[0, m.layout.SPEED] == pytest.approx(1.0 - m.accel_per_step)
+    steps = 1
+    while x2[0, m.layout.SPEED] > 0:
+        x2, _, _, _ = m.step(x2, m.brake_action, np.full(2, 0.5))
+        steps += 1
+    assert steps == int(np.ceil(1.0 / m.accel_per_step - 1e-9))
+
+
+def test_a_moving_arm_that_brakes_near_a_hand_still_pays_r_hum():
+    m = accel_model()
+    x = particles(m, n=2, node=0, hand=(1.35, 0.0, 0.95))
+    x[:, m.layout.SPEED] = 1.0
+    x[:, m.layout.HEADING] = 1
+    x[:, m.layout.U], x[:, m.layout.V], x[:, m.layout.S] = 6, 7, 0.0
+    _, r, _, _ = m.step(x, m.brake_action, np.full(2, 0.5))
+    assert np.all(r <= m.p.rewards.human)
+
+
+def test_a_standing_arm_touched_by_a_hand_pays_r_hum():
+    m = model()
+    x = particles(m, node=2, hand=(0.4, 0.0, 0.95))
+    _, r, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+    assert np.all(r <= m.p.rewards.human)

@@ -337,6 +337,7 @@ class HrcModel:
         go = valid_goal & (~turn | can_turn)
         path_goal = np.where(go, goal, heading)
         f_new = np.where(go, np.minimum(1.0, np.where(turn, dv, f + dv)), np.maximum(0.0, f - dv))
+        f_new = np.where(f_new < 1e-9, 0.0, f_new)   # no creeping on rounding residue
         flip = go & turn
         u, v = np.where(flip, v, u), np.where(flip, u, v)
         s = np.where(flip, 1.0 - s, s)

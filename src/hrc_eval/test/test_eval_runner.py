@@ -1,0 +1,74 @@
+"""The headless experiment runner: deterministic for a seed, every algorithm clears the table."""
+import json
+
+import pytest
+
+from hrc_eval.episode import EpisodeConfig, run_episode
+from hrc_eval.experiments import aggregate, episode_seeds, main
+
+FAST = dict(trials_per_step=4, num_scenarios=16, search_depth=20, max_time_s=60.0)
+
+
+def strip(result):
+    d = result.as_dict()
+    d.pop("wall_time_s")
+    d.pop("decision_times_s")
+    return d
+
+
+def test_same_seed_same_episode():
+    a = run_episode(EpisodeConfig(algorithm="despot", seed=7, **FAST))
+    b = run_episode(EpisodeConfig(algorithm="despot", seed=7, **FAST))
+    assert strip(a) == strip(b)
+    c = run_episode(EpisodeConfig(algorithm="greedy", seed=8, **FAST))
+    d = run_episode(EpisodeConfig(algorithm="greedy", seed=9, **FAST))
+    assert c.completion_time_s != d.completion_time_s or c.cans_by_agent != d.cans_by_agent
+
+
+@pytest.mark.parametrize("algorithm", ["despot", "predict_then_act", "greedy", "oracle"])
+def test_each_algorithm_clears_the_default_table(algorithm):
+    r = run_episode(EpisodeConfig(algorithm=algorithm, seed=3, **FAST))
+    assert r.done, r.as_dict()
+    assert sum(r.cans_by_agent.values()) == 6
+    if algorithm != "predict_then_act":   # it may brake the whole episode: the paper's weakness
+        assert r.cans_by_agent["robot"] >= 1
+    assert r.decisions == len(r.decision_times_s) > 0
+
+
+def test_episode_seeds_are_shared_across_algorithms_and_distinct():
+    s = episode_seeds(0, 5)
+    assert s == episode_seeds(0, 5) and len(set(s)) == 5
+
+
+def test_run_experiments_writes_results_with_the_documented_keys(tmp_path, capsys):
+    out = tmp_path / "exp"
+    code = main(["--algorithms", "greedy,despot", "--episodes", "2", "--trials-per-step", "4",
+                 "--scenarios-k", "16", "--depth", "20", "--out", str(out), "--no-progress"])
+    assert code == 0
+    res = json.loads((out / "results.json").read_text())
+    for alg in ("greedy", "despot"):
+        for key in ("episodes", "completion_time_mean_s", "completion_time_stderr_s", "contacts",
+                    "separation_violations", "min_separation_m", "brakes_mean",
+                    "decision_time_p99_s"):
+            assert key in res[alg], key
+        assert res[alg]["episodes"] == 2
+    assert (out / "experiments.png").stat().st_size > 1000
+    assert "| greedy |" in capsys.readouterr().out
+
+
+def test_unknown_algorithm_is_a_usage_error(tmp_path):
+    assert main(["--algorithms", "magic", "--out", str(tmp_path)]) == 2
+
+
+def test_aggregate_counts_only_finished_episodes_in_completion_time():
+    base = {"cans_by_agent": {"robot": 1, "human": 1}, "contacts": 0, "contacts_scene": 0,
+            "separation_violations": 1, "min_separation_m": 0.3, "brakes": 2, "conflicts": 0,
+            "decisions": 3, "decision_times_s": [0.01, 0.02, 0.03], "wall_time_s": 1.0}
+    rs = [dict(base, config={"algorithm": "x"}, done=True, completion_time_s=4.0),
+          dict(base, config={"algorithm": "x"}, done=True, completion_time_s=6.0),
+          dict(base, config={"algorithm": "x"}, done=False, completion_time_s=None)]
+    a = aggregate(rs)["x"]
+    assert a["episodes"] == 3 and a["done"] == 2
+    assert a["completion_time_mean_s"] == pytest.approx(5.0)
+    assert a["completion_time_stderr_s"] == pytest.approx(1.0)
+    assert a["separation_violations"] == 3
