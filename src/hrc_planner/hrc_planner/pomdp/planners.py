@@ -221,8 +221,12 @@ class DespotPlanner(Planner):
 
     def __init__(self, model, indptr, indices, config: DespotConfig | None = None,
                  time_budget: float | None = 0.07, max_trials: int | None = None,
-                 num_particles: int = 500, seed: int = 0, oracle: bool = False, **kw):
+                 num_particles: int = 500, seed: int = 0, oracle: bool = False,
+                 shield: bool = True, retreat: bool = False, **kw):
         super().__init__(model, indptr, indices, **kw)
+        self.shield = shield
+        self.retreat = retreat
+        self.shielded = 0
         self.name = "oracle" if oracle else "despot"
         self.oracle = oracle
         self.config = config or DespotConfig(num_scenarios=64, search_depth=40, pruning=0.0)
@@ -250,11 +254,39 @@ class DespotPlanner(Planner):
         res = self.solver.search(particles, self.rng, time_budget=self.time_budget,
                                  max_trials=self.max_trials, start_time=t0)
         st = res.stats
+        action = res.action
+        if self.shield:
+            action = self.shield_action(particles[0], action)
         stats = {"trials": st.trials, "scenarios": self.config.num_scenarios,
                  "tree_nodes": st.belief_nodes, "tree_depth": st.max_depth,
                  "root_lower": st.root_lower, "root_upper": st.root_upper,
-                 "used_default": st.used_default}
-        return self.finish(res.action, particles[0], inp.q, t0, stats)
+                 "used_default": st.used_default, "shielded": action != res.action}
+        return self.finish(action, particles[0], inp.q, t0, stats)
+
+    def shield_action(self, state, action):
+        """A reactive check of the searched action against the observed hand.
+
+        The search sees the hand through K sampled futures and a few dozen trials; this check
+        looks at the one observed present: a move whose next step (hands moving as the model
+        expects) brings the arm within D_far of a hand becomes a brake, and a standing arm that
+        a hand is about to touch retreats toward home if that gains clearance.
+        """
+        m = self.model
+        if m.n_humans == 0:
+            return action
+        x = np.repeat(state[None, :], 2, axis=0)
+        probe = np.array([action, m.brake_action])
+        nxt, _, _, _ = m.step(x, probe, np.full(2, 0.5))
+        clear = m.min_hand_distance(nxt)
+        if action != m.brake_action and clear[0] < m.p.d_far and clear[0] < m.min_hand_distance(x[:1])[0]:
+            self.shielded += 1
+            action = m.brake_action
+        if self.retreat and action == m.brake_action and m.home_action is not None and clear[1] < m.p.d_hum:
+            home, _, _, _ = m.step(x[:1], np.array([m.home_action]), np.full(1, 0.5))
+            if m.min_hand_distance(home)[0] > clear[1] + 0.01:
+                self.shielded += 1
+                action = m.home_action
+        return action
 
 
 class GreedyPlanner(Planner):
