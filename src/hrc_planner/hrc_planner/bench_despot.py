@@ -66,6 +66,8 @@ def parse_args(argv=None):
     p.add_argument('--xi', type=float, default=0.95)
     p.add_argument('--particles', type=_positive_int, default=2000,
                    help='particles of the closed-loop belief (default 2000)')
+    p.add_argument('--eager-rollouts', action='store_true',
+                   help='roll out every child at expansion, as the C++ does (default: lazy)')
     p.add_argument('--json', metavar='PATH', default=None,
                    help='also write the summary and per-episode data to PATH')
     p.add_argument('--quiet', action='store_true', help='no per-episode lines')
@@ -85,7 +87,7 @@ def main(argv=None):
     model = make_model(args.problem)
     pruning = DEFAULT_PRUNING[args.problem] if args.pruning is None else args.pruning
     cfg = DespotConfig(num_scenarios=args.scenarios, search_depth=args.depth,
-                       xi=args.xi, pruning=pruning)
+                       xi=args.xi, pruning=pruning, lazy_rollouts=not args.eager_rollouts)
     time_budget = args.time_per_step if args.time_per_step > 0 else None
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(args.seed).spawn(args.runs)]
     episodes = []
@@ -112,6 +114,7 @@ def main(argv=None):
         'scenarios': args.scenarios,
         'depth': args.depth,
         'pruning': pruning,
+        'lazy_rollouts': not args.eager_rollouts,
         'seed': args.seed,
         'runs': args.runs,
         'mean_discounted': float(np.mean(disc)),
