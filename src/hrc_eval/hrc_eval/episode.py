@@ -104,6 +104,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     from hrc_planner.pomdp.planners import PlannerInput, make_planner
     from hrc_prm.robot import JOINT_NAMES
     from hrc_prm.scenario import can_grasp_point
+    from hrc_sim.episode import step as sim_step
     from hrc_sim.human import HumanParams, humans_for_scenario
     from hrc_sim.world import World
 
@@ -169,10 +170,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
             world.command_trajectory(JOINT_NAMES, list(zip(decision.waypoints, decision.times)))
             target = decision.target
             for _ in range(substeps):
-                hands = humans.step(world.dt, world.remaining)
-                for hid, pos in hands.items():
-                    world.set_hand(hid, pos)
-                res = world.step()
+                res = sim_step(world, humans)   # humans move, then the world steps
                 step += 1
                 if res.taken:
                     for cid, who in res.taken:
