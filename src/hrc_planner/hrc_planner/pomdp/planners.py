@@ -188,7 +188,13 @@ class Planner:
 
     def finish(self, action, particle, q, t0, stats=None):
         m = self.model
-        pts, times = self.waypoints(particle, action)
+        if action == m.brake_action and particle[m.layout.SPEED] <= m.accel_per_step + 1e-9:
+            # Slow enough to stop within a step: hold where the arm is. A stopping path from
+            # a small measured speed would end a little ahead, and repeated brakes would make
+            # the arm creep forward (the world counts that as moving).
+            pts, times = np.asarray(q, float)[None, :].copy(), np.array([m.p.dt])
+        else:
+            pts, times = self.waypoints(particle, action)
         if action == m.brake_action:
             kind, target = "brake", -1
         elif action == m.home_action:
