@@ -284,7 +284,14 @@ class DespotPlanner(Planner):
         probe = np.array([action, m.brake_action])
         nxt, _, _, _ = m.step(x, probe, np.full(2, 0.5))
         clear = m.min_hand_distance(nxt)
-        if action != m.brake_action and clear[0] < m.p.d_far and clear[0] < m.min_hand_distance(x[:1])[0]:
+        now = m.min_hand_distance(x[:1])[0]
+        if action != m.brake_action and clear[0] < m.p.d_far and clear[0] < now:
+            self.shielded += 1
+            action = m.brake_action
+        elif (action != m.brake_action and min(now, clear[0]) < m.p.d_hum + 0.03
+              and clear[1] > m.p.contact_margin + 0.03):
+            # Moving within D_hum is a violation whichever way the arm goes: stay unless the
+            # hand is about to touch the standing arm.
             self.shielded += 1
             action = m.brake_action
         if self.retreat and action == m.brake_action and m.home_action is not None and clear[1] < m.p.d_hum:
