@@ -5,7 +5,7 @@ roadmap (building it, with a log line, when missing or stale); on a timer at the
 period it turns the latest inputs into a `PlannerInput`, asks the chosen planner (DESPOT by
 default, or a baseline) for a decision, and publishes it as a JointTrajectory on
 /arm_controller/joint_trajectory plus an hrc_msgs/PlannerStatus on /planner/status. When the
-hand or the joint state is stale it brakes instead (a trajectory holding the current position).
+hand or the joint state is stale it brakes instead (its stopping path along the current motion).
 With `command:=false` it plans and reports but does not command (offline comparison of
 planner versions on replayed data).
 """
