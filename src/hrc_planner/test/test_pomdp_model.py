@@ -197,3 +197,29 @@ def test_a_standing_arm_touched_by_a_hand_pays_r_hum():
     x = particles(m, node=2, hand=(0.4, 0.0, 0.95))
     _, r, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
     assert np.all(r <= m.p.rewards.human)
+
+
+def test_with_the_shield_on_an_approach_within_d_far_is_executed_as_sb():
+    m = model()
+    x = particles(m, n=4, node=0, hand=(0.5, 0.0, 0.95), goal=0)
+    free, _, _, _ = m.step(x, 1, np.full(len(x), 0.5))
+    assert np.all(free[:, m.layout.U] >= 1)                     # unshielded: the arm moves on
+    m.shield = True
+    x1, r, _, _ = m.step(x, 1, np.full(len(x), 0.5))
+    assert np.allclose(m.arm_config(x1), m.arm_config(x))      # shielded: it stays
+    assert m.last_blocked.all()
+    assert np.allclose(r, m.p.rewards.time + m.p.rewards.brake)
+    assert np.allclose(x1[:, m.layout.hand(0)], free[:, m.layout.hand(0)])  # the hand moved all the same
+    assert np.all(m.shield_filter(x, np.full(len(x), 1)) == m.brake_action)
+
+
+def test_the_shield_lets_a_move_away_from_the_hand_through():
+    m = model()
+    m.shield = True
+    x = particles(m, n=4, node=5, hand=(0.6, 0.0, 0.95), goal=0)
+    before = m.min_hand_distance(x)
+    x1, _, _, _ = m.step(x, 1, np.full(len(x), 0.5))
+    assert not m.last_blocked.any()
+    assert np.all(x1[:, m.layout.U] > 5)
+    assert np.all(m.min_hand_distance(x1) > before)
+    assert np.all(m.shield_filter(x, np.full(len(x), 1)) == 1)

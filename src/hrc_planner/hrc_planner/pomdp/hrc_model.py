@@ -211,8 +211,13 @@ class HrcModel:
 
     def __init__(self, roadmap: RoadmapArrays, human_starts, human_dropoffs,
                  params: ModelParams | None = None, max_hops: int = 8,
-                 leaf_value: str = "race"):
+                 leaf_value: str = "race", shield: bool = False):
         self.rm = roadmap
+        # With shield=True the model's arm obeys the same reactive shield the planner applies
+        # to its decisions (see shield_blocks), so the search plans with the dynamics that are
+        # executed instead of races the shield would stop.
+        self.shield = shield
+        self.last_blocked = np.zeros(0, dtype=bool)
         self.p = params or ModelParams()
         self.discount = self.p.discount
         self.n_cans = roadmap.n_cans
@@ -289,7 +294,9 @@ class HrcModel:
             valid_goal |= act == self.home_action
         brake = ~valid_goal
         rewards[brake] += p.rewards.brake
+        flags_before = s2[:, L.cans].copy()
         moved = self._move_arm(s2, goal, valid_goal, rewards)
+        arm_took = (flags_before > 0.5) & (s2[:, L.cans] < 0.5)
 
         # Humans, after the arm: the robot wins a can both reach in the same step.
         if self.n_humans:
@@ -300,6 +307,9 @@ class HrcModel:
         # Penalties at the new position.
         if self.n_humans:
             clearance = self.min_hand_distance(s2)
+            self.last_blocked = np.zeros(k, dtype=bool)
+            if self.shield:
+                self._apply_shield(states, s2, moved, arm_took, goal, rewards, clearance)
             # R_hum for a moving arm within D_hum (the paper), and also for touching a hand
             # while standing: the simulated human does not avoid the arm, so standing in its
             # way is no excuse (the robot can retreat).
@@ -310,6 +320,56 @@ class HrcModel:
         s2[:, L.step_col] += 1
         terminal = ~self.remaining(s2).any(axis=1)
         return s2, rewards, self.observe(s2), terminal
+
+    def _apply_shield(self, states, s2, moved, arm_took, goal, rewards, clearance):
+        """The reactive shield inside the model, in place on the stepped states `s2`.
+
+        The same rule the planner applies to its decisions (shield_filter): a move whose
+        new position is within D_far of a hand (the hands moved as the model moves them)
+        and closer than before becomes SB; so does any move while the arm is within
+        D_hum + 3 cm of a hand, unless the hand would touch the standing arm. A blocked row
+        is re-stepped as SB from where the arm was, its humans as they moved, the cans the
+        move took put back; rewards and `clearance` are updated, `last_blocked` records it.
+        """
+        p, L = self.p, self.layout
+        now = self.min_hand_distance(states)
+        approach = moved & (clearance < p.d_far) & (clearance < now)
+        close = moved & ~approach & (np.minimum(now, clearance) < p.d_hum + 0.03)
+        cand = approach | close
+        if not cand.any():
+            return
+        rows = np.nonzero(cand)[0]
+        sub = states[rows].copy()
+        sub_rewards = np.full(len(rows), p.rewards.time + p.rewards.brake)
+        sub_moved = self._move_arm(sub, goal[rows], np.zeros(len(rows), bool), sub_rewards)
+        arm_cols = [L.U, L.V, L.S, L.SPEED, L.HEADING]
+        braked = s2[rows].copy()
+        braked[:, arm_cols] = sub[:, arm_cols]
+        braked[:, L.cans] = np.where(arm_took[rows], 1.0, braked[:, L.cans])
+        braked_clear = self.min_hand_distance(braked)
+        block = approach[rows] | (close[rows] & (braked_clear > p.contact_margin + 0.03))
+        r = rows[block]
+        s2[r] = braked[block]
+        rewards[r] = sub_rewards[block]
+        moved[r] = sub_moved[block]
+        clearance[r] = braked_clear[block]
+        self.last_blocked[r] = True
+
+    def shield_filter(self, states, actions):
+        """The actions the shield lets through (each blocked move becomes SB), judged with
+        the hands moving as the model expects them to (noise-free draws)."""
+        actions = np.broadcast_to(np.asarray(actions, dtype=np.int64), (len(states),)).copy()
+        if self.n_humans == 0:
+            return actions
+        saved = self.shield
+        self.shield = True
+        try:
+            self.step(states, actions, np.full(len(states), 0.5))
+            blocked = self.last_blocked.copy()
+        finally:
+            self.shield = saved
+        actions[blocked] = self.brake_action
+        return actions
 
     def _move_arm(self, s2, goal, valid_goal, rewards):
         """Advance the arm one control step, in place; returns which scenarios moved.

@@ -228,10 +228,12 @@ class DespotPlanner(Planner):
     def __init__(self, model, indptr, indices, config: DespotConfig | None = None,
                  time_budget: float | None = 0.07, max_trials: int | None = None,
                  num_particles: int = 500, seed: int = 0, oracle: bool = False,
-                 shield: bool = True, retreat: bool = False, **kw):
+                 shield: bool = True, retreat: bool = False,
+                 model_shield: bool = True, **kw):
         super().__init__(model, indptr, indices, **kw)
         self.shield = shield
         self.retreat = retreat
+        model.shield = shield and model_shield
         self.shielded = 0
         self.name = "oracle" if oracle else "despot"
         self.oracle = oracle
@@ -261,6 +263,8 @@ class DespotPlanner(Planner):
                                  max_trials=self.max_trials, start_time=t0)
         st = res.stats
         action = res.action
+        if action < m.n_cans and not inp.remaining[action]:
+            action = m.brake_action      # the model brakes on a can that is gone: say so
         if self.shield:
             action = self.shield_action(particles[0], action)
         stats = {"trials": st.trials, "scenarios": self.config.num_scenarios,
@@ -270,33 +274,27 @@ class DespotPlanner(Planner):
         return self.finish(action, particles[0], inp.q, t0, stats)
 
     def shield_action(self, state, action):
-        """A reactive check of the searched action against the observed hand.
+        """The reactive shield on the searched action, from the one observed present.
 
-        The search sees the hand through K sampled futures and a few dozen trials; this check
-        looks at the one observed present: a move whose next step (hands moving as the model
-        expects) brings the arm within D_far of a hand becomes a brake, and a standing arm that
-        a hand is about to touch retreats toward home if that gains clearance.
+        The search sees the hand through K sampled futures and a few dozen trials; the shield
+        (HrcModel.shield_blocks: no approach within D_far, no motion within D_hum + 3 cm unless
+        the hand is about to touch the arm) checks the decision against what is observed now.
+        The model applies the same rule inside the search when the planner's shield is on.
+        A standing arm that a hand is about to touch may retreat toward home (retreat=True).
         """
         m = self.model
         if m.n_humans == 0:
             return action
-        x = np.repeat(state[None, :], 2, axis=0)
-        probe = np.array([action, m.brake_action])
-        nxt, _, _, _ = m.step(x, probe, np.full(2, 0.5))
-        clear = m.min_hand_distance(nxt)
-        now = m.min_hand_distance(x[:1])[0]
-        if action != m.brake_action and clear[0] < m.p.d_far and clear[0] < now:
+        x = state[None, :]
+        shielded = int(m.shield_filter(x, np.array([action]))[0])
+        if shielded != action:
             self.shielded += 1
-            action = m.brake_action
-        elif (action != m.brake_action and min(now, clear[0]) < m.p.d_hum + 0.03
-              and clear[1] > m.p.contact_margin + 0.03):
-            # Moving within D_hum is a violation whichever way the arm goes: stay unless the
-            # hand is about to touch the standing arm.
-            self.shielded += 1
-            action = m.brake_action
-        if self.retreat and action == m.brake_action and m.home_action is not None and clear[1] < m.p.d_hum:
-            home, _, _, _ = m.step(x[:1], np.array([m.home_action]), np.full(1, 0.5))
-            if m.min_hand_distance(home)[0] > clear[1] + 0.01:
+            action = shielded
+        if self.retreat and action == m.brake_action and m.home_action is not None:
+            nxt, _, _, _ = m.step(np.repeat(x, 2, axis=0), np.array([m.brake_action, m.home_action]),
+                                  np.full(2, 0.5))
+            clear = m.min_hand_distance(nxt)
+            if clear[0] < m.p.d_hum and clear[1] > clear[0] + 0.01:
                 self.shielded += 1
                 action = m.home_action
         return action
