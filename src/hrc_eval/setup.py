@@ -14,11 +14,12 @@ setup(
     zip_safe=True,
     maintainer="hrc developers",
     maintainer_email="hrc@example.org",
-    description="Headless experiment runner for hrc.",
+    description="Measuring hrc runs: experiment runner, MCAP recorder and player, offline evaluation.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "run_experiments = hrc_eval.experiments:main",
+            "record = hrc_eval.record_node:main",
         ],
     },
 )
