@@ -20,6 +20,7 @@ setup(
         "console_scripts": [
             "run_experiments = hrc_eval.experiments:main",
             "record = hrc_eval.record_node:main",
+            "evaluate = hrc_eval.evaluate:main",
         ],
     },
 )
