@@ -3,18 +3,21 @@
 # is cleared (or a timeout), stop everything cleanly and print a summary.
 #
 # Usage: scripts/run_stack.sh [--scenario NAME|PATH] [--seed N] [--timeout S] [--out DIR]
-#                             [--algorithm NAME] [--render[=gif|mp4]] [--skip-setup] [--help]
+#                             [--algorithm NAME] [--render[=gif|mp4]] [--no-record] [--skip-setup]
+#                             [--help]
 #   --scenario   hrc_prm scenario name (default, cans12, cans24, two_humans) or YAML path
 #                (default: default)
 #   --seed       episode seed (default: 0)
 #   --timeout    seconds to wait for the task to finish (default: 120)
 #   --out        output folder (default: runs/<UTC timestamp>/): summary.json, trace.jsonl,
-#                logs/<node>.log, and with --render episode.gif (or .mp4) and frame.png
+#                logs/<node>.log, bag/ (the recorded run, rosbag2 MCAP), eval/ (its report.md,
+#                metrics.json and plots), and with --render episode.gif (or .mp4) and frame.png
 #   --algorithm  planner: despot (default), predict_then_act, greedy, oracle, or none (no
 #                belief tracker and planner: the arm holds its home pose)
 #   --render     render the episode offline (TinyRenderer) after the run
+#   --no-record  do not record the run (no bag/, no eval/)
 #   --skip-setup do not run scripts/setup.sh first (for repeated runs while developing)
-# Nodes: world, human, belief_tracker, planner. Environment:
+# Nodes: record (first, stopped last), world, human, belief_tracker, planner. Environment:
 # HRC_DOMAIN_ID forces the ROS domain id (default: a free one in 1..100, locked while running).
 # Exit status: 0 when the table was cleared, 1 when not (timeout or a node died), 2 on bad usage.
 set -euo pipefail
@@ -27,8 +30,9 @@ OUT=""
 RENDER=""
 SKIP_SETUP=0
 ALGORITHM=despot
+RECORD=1
 
-usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
 die_usage() { printf 'run_stack.sh: %s (see --help)\n' "$*" >&2; exit 2; }
 need_value() { [ $# -ge 2 ] && [ -n "$2" ] || die_usage "$1 needs a value"; }
 
@@ -47,6 +51,7 @@ while [ $# -gt 0 ]; do
     --render) RENDER=gif; shift ;;
     --render=gif|--render=mp4) RENDER="${1#*=}"; shift ;;
     --skip-setup) SKIP_SETUP=1; shift ;;
+    --no-record) RECORD=0; shift ;;
     -h|--help) usage; exit 0 ;;
     *) die_usage "unknown option '$1'" ;;
   esac
@@ -135,6 +140,7 @@ stop_one() {  # SIGINT the group, wait up to 5 s, then SIGKILL; reap
   wait "$pid" 2>/dev/null || true
 }
 STOPPED=0
+REC_PID=""
 stop_all() {  # newest first, one at a time (Fast DDS shutdown hang, see ENVIRONMENT.md)
   [ "$STOPPED" = 1 ] && return 0
   STOPPED=1
@@ -143,6 +149,9 @@ stop_all() {  # newest first, one at a time (Fast DDS shutdown hang, see ENVIRON
     stop_one "${NAMES[$i]}" "${PIDS[$i]}"
     sleep 0.2
   done
+  # the recorder last, so it has every node's final messages; SIGINT finishes the bag
+  [ -n "$REC_PID" ] && stop_one record "$REC_PID"
+  return 0
 }
 on_signal() { say "interrupted: stopping the nodes"; INTERRUPTED=1; }
 INTERRUPTED=0
@@ -152,6 +161,15 @@ trap on_signal INT TERM
 WORLD_SUMMARY="$OUT/world_summary.json"
 rm -f "$WORLD_SUMMARY" "$OUT/trace.jsonl"
 say "scenario '$SCENARIO', seed $SEED, ROS_DOMAIN_ID=$DOMAIN (localhost), timeout ${TIMEOUT} s, out $OUT"
+BAG="$OUT/bag"
+if [ "$RECORD" = 1 ]; then  # first, so it sees every node's first messages; stopped last
+  rm -rf "$BAG" "$OUT/eval"
+  setsid "$(exe hrc_eval record)" --ros-args -p "output:=$BAG" > "$LOGS/record.log" 2>&1 < /dev/null &
+  REC_PID=$!
+  say "started record (pid $REC_PID, log $LOGS/record.log, bag $BAG)"
+  for _ in $(seq 1 100); do grep -q "recording to" "$LOGS/record.log" 2>/dev/null && break; sleep 0.1; done
+  grep -q "recording to" "$LOGS/record.log" 2>/dev/null || say "WARNING: the recorder is not up yet (see $LOGS/record.log)"
+fi
 start_node world "$(exe hrc_sim world)" --ros-args -p "scenario:=$SCENARIO" \
   -p "summary_path:=$WORLD_SUMMARY" -p "trace_path:=$OUT/trace.jsonl"
 start_node human "$(exe hrc_sim human)" --ros-args -p "scenario:=$SCENARIO" -p "seed:=$SEED"
@@ -251,4 +269,15 @@ lines = [
 ]
 print("\n".join(lines))
 PYEOF
+
+# --- the recorded run, evaluated from the bag alone ---------------------------------------------
+if [ "$RECORD" = 1 ]; then
+  if [ -d "$BAG" ] && "$(exe hrc_eval evaluate)" "$BAG" --out "$OUT/eval" > "$LOGS/evaluate.log" 2>&1; then
+    sed -n '1,20p' "$LOGS/evaluate.log" | grep -v '^report:\|^metrics:'
+  else
+    say "WARNING: evaluating the bag failed, see $LOGS/evaluate.log"; tail -5 "$LOGS/evaluate.log" >&2 || true
+  fi
+  say "bag:    $BAG"
+  say "report: $OUT/eval/report.md"
+fi
 [ "$STATUS" = done ]

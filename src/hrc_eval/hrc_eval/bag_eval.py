@@ -296,6 +296,8 @@ def summary_lines(m: dict) -> list[str]:
         v = m.get(k)
         if isinstance(v, dict):
             v = ", ".join(f"{a} {_fmt(x, 0)}" for a, x in v.items())
+        if k == "done":
+            v = "yes" if v else "no"
         out.append(f"{label}: {_fmt(v)}")
     b = m.get("belief") or {}
     out.append(f"belief settle time per reach: median {_fmt(b.get('settle_time_median_s'))} s, "
@@ -321,6 +323,8 @@ def write_report(ev: Evaluation, out: Path) -> list[Path]:
         v = m.get(k)
         if isinstance(v, dict):
             v = ", ".join(f"{a} {_fmt(x, 0)}" for a, x in v.items())
+        if k == "done":
+            v = "yes" if v else "no"
         lines.append(f"| {label} | {_fmt(v)} |")
     b = ev.belief
     lines += [f"| belief: settle time median / mean [s] | {_fmt(b['settle_time_median_s'])} / "
@@ -398,9 +402,9 @@ def plot(ev: Evaluation, out: Path) -> list[Path]:
             ax.text(x + 0.035, y, cid, fontsize=7)
         if "ee" in s:
             ax.plot(s["ee"][:, 0], s["ee"][:, 1], lw=1, color="C0", label="end effector")
-        for h, hp in (s.get("hand_p") or {}).items():
+        for i, (h, hp) in enumerate((s.get("hand_p") or {}).items()):
             if len(hp):
-                ax.plot(hp[:, 0], hp[:, 1], lw=1, label=f"hand {h}")
+                ax.plot(hp[:, 0], hp[:, 1], lw=1, color=f"C{i + 1}", label=f"hand {h}")
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
