@@ -21,6 +21,7 @@ setup(
             "run_experiments = hrc_eval.experiments:main",
             "record = hrc_eval.record_node:main",
             "evaluate = hrc_eval.evaluate:main",
+            "play = hrc_eval.play_node:main",
         ],
     },
 )
