@@ -32,6 +32,7 @@ SPEC = [
     Param("flush_period_s", 1.0, "s between forced chunk flushes (and metadata.yaml updates)"),
     Param("max_duration_s", 0.0, "stop after this many seconds (0 = until SIGINT/SIGTERM)"),
     Param("status_period_s", 10.0, "s between progress log lines (0 = off)"),
+    Param("drain_batch", 256, "most queued messages of a topic taken per executor wake-up (0 = one)"),
     Param("overwrite", False, "replace the .mcap and metadata.yaml of an existing output folder"),
 ]
 TOPICS = """subscribes: every selected topic, any type, raw CDR (the QoS its publishers offer)
@@ -143,6 +144,21 @@ def make_node(stop):
                 f"{'transient local' if qos.durability == 1 else 'volatile'})")
 
         def on_message(self, topic: str, data, info) -> None:
+            self.write(topic, data, info)
+            # Drain what else is queued on this subscription now: one executor wake-up per
+            # message costs more than the write, and is what limits the rate (see README).
+            sub = self.subs.get(topic)
+            for _ in range(int(self.p["drain_batch"])):
+                try:
+                    with sub.handle:
+                        got = sub.handle.take_message(sub.msg_type, True)
+                except Exception:  # noqa: BLE001 - destroyed while draining (shutdown)
+                    return
+                if got is None:
+                    return
+                self.write(topic, got[0], got[1])
+
+        def write(self, topic: str, data, info) -> None:
             try:
                 recv = int(info.get("received_timestamp") or 0) or time.time_ns()
                 lost = self.writer.write(topic, bytes(data), recv,
