@@ -22,6 +22,7 @@ setup(
             "record = hrc_eval.record_node:main",
             "evaluate = hrc_eval.evaluate:main",
             "play = hrc_eval.play_node:main",
+            "replay_components = hrc_eval.replay_components:main",
         ],
     },
 )

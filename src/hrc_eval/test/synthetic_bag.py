@@ -118,9 +118,12 @@ def write_synthetic_bag(path: Path, topics: set[str] | None = None, chunk_size: 
     S = b.store
     want = (lambda t: True) if topics is None else (lambda t: t in topics)
 
+    latched = QosInfo(depth=1, durability=1)      # as the world and human publish them
+
     def put(topic, typename, ms, **f):
         if want(topic):
-            b.put(topic, typename, ms, **f)
+            b.put(topic, typename, ms,
+                  qos=latched if topic in ("/scene", "/task_status", "/human/true_goal") else None, **f)
 
     P = lambda x, y, z: mk(S, "geometry_msgs/msg/Point", x=float(x), y=float(y), z=float(z))  # noqa: E731
     cans = {"can_1": (0.45, -0.25), "can_2": (0.45, 0.0), "can_3": (0.45, 0.25)}
