@@ -90,7 +90,7 @@ def test_record_every_type_exactly_and_read_back(ros_graph: RosGraph, tmp_path):
             for t, cls in TYPES.items()}
     bag = tmp_path / "bag"
     topics = list(TYPES) + ["/scene"]
-    rec = start_recorder(g, bag, topics)
+    rec = start_recorder(g, bag, topics + ["/late"])
     wait_for_recording(g, topics)
     sent = [make(i) for i in range(N)]
     for i in paced(N, 0.01):
@@ -98,6 +98,11 @@ def test_record_every_type_exactly_and_read_back(ros_graph: RosGraph, tmp_path):
             pubs[t].publish(msg)
     expected = {t: N for t in TYPES}
     expected["/scene"] = 1
+    # a topic that appears after the recorder started is picked up (it is in the list)
+    late = g.publisher("/late", SceneObject, reliable(10))
+    g.wait_for_subscriber("/late", timeout=20)
+    late.publish(SceneObject(id="late"))
+    expected["/late"] = 1
     wait_for_counts(g, bag, expected)
     rec.signal_group(signal.SIGTERM)          # SIGTERM: the file must be finished
     rec.popen.wait(timeout=15)
@@ -107,7 +112,7 @@ def test_record_every_type_exactly_and_read_back(ros_graph: RosGraph, tmp_path):
     # --- rosbags: the rosbag2 directory (metadata.yaml + mcap) ---------------------------
     with AnyReader([bag], default_typestore=get_typestore(Stores.EMPTY)) as r:
         conns = {c.topic: c for c in r.connections}
-        assert set(conns) == set(topics)
+        assert set(conns) == set(topics) | {"/late"}
         counts = {t: c.msgcount for t, c in conns.items()}
         assert counts == expected, counts
         got: dict[str, list] = {}
@@ -116,6 +121,7 @@ def test_record_every_type_exactly_and_read_back(ros_graph: RosGraph, tmp_path):
         assert conns["/human/hand"].ext.offered_qos_profiles[0].reliability.name == "BEST_EFFORT"
         assert conns["/scene"].ext.offered_qos_profiles[0].durability.name == "TRANSIENT_LOCAL"
     assert got["/scene"][0].scenario == "recorded-before-start"
+    assert got["/late"][0].id == "late"
     assert got["/scene"][0].objects[0].id == "can_3"
     for i in range(N):
         js = got["/joint_states"][i]
@@ -188,3 +194,17 @@ def test_killed_recorder_leaves_a_truncated_readable_bag(ros_graph: RosGraph, tm
     r = BagReader(bag)
     assert r.truncated
     assert len(list(r.select(["/joint_states"]))) == 60  # all flushed chunks are readable
+    from hrc_eval.bag_eval import evaluate_bag
+    ev = evaluate_bag(bag)                                # and evaluated, as far as it goes
+    assert ev.truncated and any("truncated" in n for n in ev.messages)
+    assert "/task_status" in ev.missing_topics
+    assert ev.series["joint_q"].shape == (60, 6)
+
+
+def test_every_executable_has_help():
+    import subprocess
+    from harness import INSTALL
+    for exe in ("record", "play", "evaluate", "replay_components"):
+        out = subprocess.run([str(INSTALL / "hrc_eval" / "lib" / "hrc_eval" / exe), "--help"],
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0 and "usage" in out.stdout.lower(), (exe, out.stderr)
