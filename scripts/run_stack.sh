@@ -272,7 +272,7 @@ PYEOF
 
 # --- the recorded run, evaluated from the bag alone ---------------------------------------------
 if [ "$RECORD" = 1 ]; then
-  if [ -d "$BAG" ] && "$(exe hrc_eval evaluate)" "$BAG" --out "$OUT/eval" > "$LOGS/evaluate.log" 2>&1; then
+  if [ -d "$BAG" ] && "$(exe hrc_eval evaluate)" "$BAG" --out "$OUT/eval" --scenario "$SCENARIO" > "$LOGS/evaluate.log" 2>&1; then
     sed -n '1,20p' "$LOGS/evaluate.log" | grep -v '^report:\|^metrics:'
   else
     say "WARNING: evaluating the bag failed, see $LOGS/evaluate.log"; tail -5 "$LOGS/evaluate.log" >&2 || true

@@ -1,0 +1,56 @@
+"""run_stack.sh records the run (recorder first, stopped last) and evaluates the bag: the
+bag is complete and its evaluation agrees with the world's own summary."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+
+from harness import REPO_ROOT
+
+
+def small_scenario(path):
+    """The default table with three of its six cans (a short episode), as a scenario file."""
+    text = (REPO_ROOT / "src" / "hrc_prm" / "hrc_prm" / "scenarios" / "default.yaml").read_text()
+    lines = [ln for ln in text.splitlines() if not any(f"id: can_{k}," in ln for k in (0, 2, 4))]
+    path.write_text("\n".join(lines).replace("name: default", "name: rec3") + "\n")
+    return path
+
+
+def test_run_stack_records_and_evaluates_the_run(tmp_path):
+    from hrc_eval.bag import BagReader
+
+    out = tmp_path / "run"
+    env = dict(os.environ)
+    env.pop("ROS_DOMAIN_ID", None)
+    scenario = small_scenario(tmp_path / "rec3.yaml")
+    proc = subprocess.run([str(REPO_ROOT / "scripts" / "run_stack.sh"), "--skip-setup", "--seed", "1",
+                           "--scenario", str(scenario), "--timeout", "60", "--out", str(out)],
+                          capture_output=True, text=True, timeout=180, env=env)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert f"bag:    {out}/bag" in proc.stdout and f"report: {out}/eval/report.md" in proc.stdout
+    assert "belief accuracy" in proc.stdout
+    bag = BagReader(out / "bag")
+    assert not bag.truncated                     # the recorder was stopped cleanly, last
+    for t in ("/joint_states", "/human/hand", "/scene", "/task_status", "/planner/status",
+              "/human/goal_belief", "/human/true_goal", "/safety/events", "/markers"):
+        assert t in bag.topics, t
+    stats = json.loads((out / "bag" / "record_stats.json").read_text())
+    assert sum(t["lost"] for t in stats["topics"].values()) == 0
+    assert sum(json.loads((out / "summary.json").read_text())["cans_by_agent"].values()) == 3
+    world = json.loads((out / "world_summary.json").read_text())
+    m = json.loads((out / "eval" / "metrics.json").read_text())
+    assert m["done"] == 1 and world["done"] is True
+    assert abs(m["completion_time_mean_s"] - world["completion_time_s"]) <= 0.06
+    assert m["cans_by_agent_mean"] == {k: float(v) for k, v in world["cans_by_agent"].items()}
+    assert m["separation_violations"] == world["safety_events"]["separation_violations"]
+    assert m["contacts"] + m["contacts_scene"] == world["safety_events"]["contacts"]
+    assert abs(m["min_separation_m"] - world["min_separation_m"]) < 0.01
+    assert m["belief_accuracy"] is not None and m["decision_time_p50_s"] > 0
+    assert (out / "eval" / "map.png").exists()
+
+
+def test_run_stack_no_record(tmp_path):
+    script = str(REPO_ROOT / "scripts" / "run_stack.sh")
+    ok = subprocess.run([script, "--help"], capture_output=True, text=True, timeout=10)
+    assert "--no-record" in ok.stdout
