@@ -36,7 +36,9 @@ def test_run_stack_records_and_evaluates_the_run(tmp_path):
               "/human/goal_belief", "/human/true_goal", "/safety/events", "/markers"):
         assert t in bag.topics, t
     stats = json.loads((out / "bag" / "record_stats.json").read_text())
-    assert sum(t["lost"] for t in stats["topics"].values()) == 0
+    # exact for one publisher per topic; several (/markers, /diagnostics) are an estimate
+    assert sum(t["lost"] for t in stats["topics"].values() if t["lost_exact"]) == 0, stats
+    assert sum(t["lost"] for t in stats["topics"].values()) <= 5, stats
     assert sum(json.loads((out / "summary.json").read_text())["cans_by_agent"].values()) == 3
     world = json.loads((out / "world_summary.json").read_text())
     m = json.loads((out / "eval" / "metrics.json").read_text())

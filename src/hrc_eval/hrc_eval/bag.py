@@ -195,22 +195,28 @@ class GapTracker:
     not which writer sent it. With one publisher the count is exact. With several, each
     arriving number extends the stream whose last number is one below it; otherwise it starts
     a new stream while there are fewer streams than publishers, or else extends the stream with
-    the largest number below it and counts the difference as lost (a heuristic: an estimate).
+    the largest number below it and counts the difference as lost (a heuristic: an estimate,
+    `exact` turns False). `publishers` may be a callable, asked only when a number continues
+    no stream (so a publisher that joined since the last count is not taken for a loss).
     """
 
     def __init__(self):
         self.streams: list[int] = []
         self.gaps = 0
         self.gap_events = 0
+        self.exact = True
 
-    def add(self, seq: int, publishers: int = 1) -> int:
+    def add(self, seq: int, publishers=1) -> int:
         if seq <= 0:
             return 0
         for i, last in enumerate(self.streams):
             if last == seq - 1:
                 self.streams[i] = seq
                 return 0
-        if len(self.streams) < max(publishers, 1):
+        n = publishers() if callable(publishers) else publishers
+        if n > 1:
+            self.exact = False
+        if len(self.streams) < max(n, 1):
             self.streams.append(seq)
             return 0
         below = [i for i, last in enumerate(self.streams) if last < seq]
@@ -296,8 +302,9 @@ class BagWriter:
         return cid
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None,
-              sequence: int = 0) -> int:
-        """Append one serialized message; returns the number of messages lost before it."""
+              sequence: int = 0, publishers=None) -> int:
+        """Append one serialized message; returns the number of messages lost before it
+        (`publishers`: the topic's publisher count or a callable giving it, see GapTracker)."""
         rec = self.topics[topic]
         self._w.add_message(channel_id=rec.channel_id, log_time=int(log_time_ns), data=data,
                             publish_time=int(publish_time_ns if publish_time_ns else log_time_ns),
@@ -306,7 +313,7 @@ class BagWriter:
         self.bytes += len(data)
         self.t_min = log_time_ns if self.t_min is None else min(self.t_min, log_time_ns)
         self.t_max = log_time_ns if self.t_max is None else max(self.t_max, log_time_ns)
-        return rec.gaps.add(int(sequence), rec.publishers) if sequence else 0
+        return rec.gaps.add(int(sequence), publishers or rec.publishers) if sequence else 0
 
     def flush(self) -> None:
         """Close the open chunk and push it to the file (a later kill keeps it)."""

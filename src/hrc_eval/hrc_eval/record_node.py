@@ -163,7 +163,8 @@ def make_node(stop):
                 recv = int(info.get("received_timestamp") or 0) or time.time_ns()
                 lost = self.writer.write(topic, bytes(data), recv,
                                          int(info.get("source_timestamp") or 0) or recv,
-                                         int(info.get("publication_sequence_number") or 0))
+                                         int(info.get("publication_sequence_number") or 0),
+                                         publishers=lambda: self.publisher_count(topic))
                 if lost:
                     self.throttled(f"gap{topic}", f"{topic}: {lost} message(s) lost before the "
                                    f"recorder ({self.writer.topics[topic].gaps.gaps} so far)")
@@ -171,6 +172,11 @@ def make_node(stop):
                 self.bad[topic] = self.bad.get(topic, 0) + 1
                 self.throttled(f"bad{topic}", f"{topic}: message not written ({err}); "
                                f"{self.bad[topic]} so far")
+
+        def publisher_count(self, topic: str) -> int:
+            rec = self.writer.topics[topic]
+            rec.publishers = max(rec.publishers, self.count_publishers(topic))
+            return rec.publishers
 
         def housekeeping(self) -> None:
             now = time.monotonic()
@@ -188,6 +194,7 @@ def make_node(stop):
             return {"bag": str(self.writer.dir), "messages": self.writer.message_count,
                     "bytes": self.writer.bytes,
                     "topics": {t.name: {"type": t.msgtype, "messages": t.count, "lost": t.gaps.gaps,
+                                        "lost_exact": t.gaps.exact and t.publishers <= 1,
                                         "publishers": t.publishers, "write_errors": self.bad.get(t.name, 0)}
                                for t in self.writer.topics.values()},
                     "skipped": self.skipped}
@@ -237,7 +244,9 @@ def main(argv=None) -> int:
                 lines = [f"[record] wrote {st['bag']}: {st['messages']} messages, "
                          f"{st['bytes'] / 1e6:.2f} MB, {lost} lost (publisher sequence gaps)"]
                 for name, t in sorted(st["topics"].items()):
-                    lines.append(f"[record]   {name}: {t['messages']}" + (f" ({t['lost']} lost)" if t["lost"] else ""))
+                    lines.append(f"[record]   {name}: {t['messages']}" + (
+                        f" ({t['lost']} lost{'' if t['lost_exact'] else ', estimated: several publishers'})"
+                        if t["lost"] else ""))
                 print("\n".join(lines), flush=True)
             except Exception as err:  # noqa: BLE001
                 print(f"[record] error while closing the bag: {err}", file=sys.stderr)

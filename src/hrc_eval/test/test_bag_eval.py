@@ -128,7 +128,15 @@ def test_gap_tracker_counts_lost_messages():
     g2 = GapTracker()        # two publishers interleaved, the second loses its 12th message
     for s in (1, 10, 2, 11, 3, 13, 4, 14):
         g2.add(s, publishers=2)
-    assert g2.gaps == 1
+    assert g2.gaps == 1 and not g2.exact
+    # a second publisher that joined after the last count is not taken for losses
+    g3, known = GapTracker(), {"n": 1}
+    seqs = [(1, 5), (2, 30), (1, 6), (2, 31), (2, 32), (1, 7), (2, 33)]
+    for k, (pub, seq) in enumerate(seqs):
+        if k == 1:
+            known["n"] = 2            # the graph now shows both publishers
+        g3.add(seq, lambda: known["n"])
+    assert g3.gaps == 0
 
 
 def test_qos_yaml_round_trip_and_subscription_choice():
