@@ -208,3 +208,40 @@ def test_every_executable_has_help():
         out = subprocess.run([str(INSTALL / "hrc_eval" / "lib" / "hrc_eval" / exe), "--help"],
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 0 and "usage" in out.stdout.lower(), (exe, out.stderr)
+
+
+def test_sigterm_while_messages_flow_leaves_a_complete_file(ros_graph: RosGraph, tmp_path):
+    import threading
+
+    from hrc_eval.bag import BagReader
+
+    g = ros_graph
+    pub = g.publisher("/joint_states", JointState, reliable(50))
+    bag = tmp_path / "flowing"
+    rec = start_recorder(g, bag, ["/joint_states"], flush=0.1)
+    wait_for_recording(g, ["/joint_states"])
+    stop = threading.Event()
+
+    def spam():
+        i = 0
+        while not stop.is_set():
+            pub.publish(make(i % N)["/joint_states"])
+            i += 1
+            stop.wait(0.002)
+    th = threading.Thread(target=spam, daemon=True)
+    th.start()
+    try:
+        wait_for_counts(g, bag, {"/joint_states": 100})
+        rec.signal_group(signal.SIGTERM)             # while messages keep arriving
+        rec.popen.wait(timeout=15)
+    finally:
+        stop.set()
+        th.join(timeout=2)
+    assert rec.popen.returncode == 0, rec.output()
+    r = BagReader(bag)
+    assert not r.truncated, r.errors                 # summary and footer written
+    n = r.topics["/joint_states"].count
+    stats = json.loads((bag / "record_stats.json").read_text())
+    assert n >= 100 and stats["topics"]["/joint_states"]["messages"] == n
+    from bagtools import metadata_counts
+    assert metadata_counts(bag)["/joint_states"] == n

@@ -391,6 +391,17 @@ def plot(ev: Evaluation, out: Path) -> list[Path]:
         ax.legend(fontsize=7, ncol=3)
         fig.tight_layout()
         paths.append(_save(fig, out / "joints.png"))
+    dts = ev.result.get("decision_times_s") or []
+    if dts:
+        fig, ax = plt.subplots(figsize=(6, 3))
+        ax.hist(1e3 * np.asarray(dts), bins=30, color="C2")
+        for q, ls in ((50, "-"), (99, "--")):
+            ax.axvline(1e3 * np.percentile(dts, q), color="k", ls=ls, lw=0.8, label=f"p{q}")
+        ax.set_xlabel("planning time per decision [ms]")
+        ax.set_ylabel("decisions")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        paths.append(_save(fig, out / "planning.png"))
     if "ee" in s or s.get("hand_p"):
         fig, ax = plt.subplots(figsize=(6, 6))
         if "table" in s:

@@ -61,7 +61,8 @@ def test_cli_writes_report_metrics_and_plots(synth, tmp_path, capsys):
 
     out = tmp_path / "eval"
     assert main([str(synth[0]), "--out", str(out)]) == 0
-    for f in ("report.md", "metrics.json", "belief.png", "separation.png", "joints.png", "map.png"):
+    for f in ("report.md", "metrics.json", "belief.png", "separation.png", "joints.png", "map.png",
+              "planning.png"):
         assert (out / f).is_file(), f
     m = json.loads((out / "metrics.json").read_text())
     assert m["belief_accuracy"] == pytest.approx(0.8)
