@@ -22,7 +22,7 @@ def test_replayed_belief_tracker_outputs_are_recorded_and_compared(tmp_path):
     bag = tmp_path / "run"
     write_synthetic_bag(bag)
     out = tmp_path / "cmp"
-    proc = subprocess.run([str(EXE), str(bag), "--out", str(out), "--no-planner",
+    proc = subprocess.run([str(EXE), str(bag), "--out", str(out), "--no-planner", "--rate", "2",
                            "--domain", str(unique_domain_id())],
                           capture_output=True, text=True, timeout=120)
     logs = "".join(p.read_text(errors="replace") for p in (out / "logs").glob("*.log")) \
