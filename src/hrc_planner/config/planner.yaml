@@ -19,8 +19,20 @@
     d_hum: 0.0
     d_far: 0.0
     lookahead_steps: 3
-    hand_timeout_s: 0.5
+    # Watchdogs (brake on stale input). The human publishes hand points at 50 Hz and the
+    # belief tracker a belief per hand point (0.15 s: 7 missed messages, leaving time to stop
+    # within 0.3 s of a source dying); the world joint states at 100 Hz.
+    hand_timeout_s: 0.15
     joint_timeout_s: 0.3
+    belief_timeout_s: 0.15
+    watchdog_period_s: 0.02
+    # Input checks: stamps, workspace of the hand (the table grown by the margin, up to the
+    # height above the table top), throttle of the rejection log lines.
+    max_stamp_age_s: 1.0
+    max_stamp_future_s: 0.5
+    workspace_margin_m: 1.0
+    workspace_height_m: 1.5
+    log_throttle_s: 2.0
     n_prm: 1000
     k: 10
     roadmap_seed: 0

@@ -5,7 +5,12 @@ roadmap (building it, with a log line, when missing or stale); on a timer at the
 period it turns the latest inputs into a `PlannerInput`, asks the chosen planner (DESPOT by
 default, or a baseline) for a decision, and publishes it as a JointTrajectory on
 /arm_controller/joint_trajectory plus an hrc_msgs/PlannerStatus on /planner/status. When the
-hand or the joint state is stale it brakes instead (its stopping path along the current motion).
+joint state, a hand or a goal belief is stale, or no /scene has arrived, it brakes instead (its
+stopping path along the current motion); a watchdog timer checks those ages between control
+steps so a brake does not wait for the next step. Inputs with wrong values (NaN/inf, wrong
+lengths, unknown ids, outside the joint limits or the workspace, stamps from the future or the
+past, duplicates, out of order) are dropped by hrc_planner.inputs, counted on /diagnostics
+(rejected.<input>.<reason>, watchdog.<input>) and logged, throttled.
 With `command:=false` it plans and reports but does not command (offline comparison of
 planner versions on replayed data).
 """
@@ -42,8 +47,15 @@ PARAMS = {
     "d_hum": (float, "D_hum, m (<= 0: the scenario's)"),
     "d_far": (float, "D_far, m, reactive stop distance of the rollout policy (<= 0: the scenario's)"),
     "lookahead_steps": (int, "control steps of motion per commanded trajectory"),
-    "hand_timeout_s": (float, "brake when no hand point arrived for this long, s"),
-    "joint_timeout_s": (float, "brake when no joint state arrived for this long, s"),
+    "hand_timeout_s": (float, "brake when no valid hand point arrived for this long, s (0: off)"),
+    "joint_timeout_s": (float, "brake when no valid joint state arrived for this long, s"),
+    "belief_timeout_s": (float, "brake when no valid goal belief arrived for this long, s (0: off)"),
+    "watchdog_period_s": (float, "period of the input-age watchdog between control steps, s"),
+    "max_stamp_age_s": (float, "inputs stamped longer ago than this are dropped, s"),
+    "max_stamp_future_s": (float, "inputs stamped further ahead than this are dropped, s"),
+    "workspace_margin_m": (float, "hand points beyond the table grown by this are dropped, m"),
+    "workspace_height_m": (float, "... or higher than this above the table top, m"),
+    "log_throttle_s": (float, "s between repeated log lines of one kind"),
     "n_prm": (int, "roadmap size N_PRM"),
     "k": (int, "roadmap neighbours k"),
     "roadmap_seed": (int, "roadmap sampling seed"),
@@ -57,7 +69,8 @@ TOPICS = """topics:
              /<human>/goal_belief (hrc_msgs/GoalBelief), /scene (hrc_msgs/Scene, transient local),
              /<human>/true_goal (hrc_msgs/HumanGoal, oracle only)
   publishes  /arm_controller/joint_trajectory (trajectory_msgs/JointTrajectory),
-             /planner/status (hrc_msgs/PlannerStatus), /diagnostics (diagnostic_msgs/DiagnosticArray)"""
+             /planner/status (hrc_msgs/PlannerStatus), /diagnostics (diagnostic_msgs/DiagnosticArray),
+             /safety/events (hrc_msgs/SafetyEvent: WATCHDOG when an input goes stale)"""
 
 
 def config_path() -> Path:
@@ -135,10 +148,11 @@ def main(argv=None) -> int:
     from builtin_interfaces.msg import Duration
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from geometry_msgs.msg import PointStamped
-    from hrc_msgs.msg import GoalBelief, HumanGoal, PlannerStatus, Scene
+    from hrc_msgs.msg import GoalBelief, HumanGoal, PlannerStatus, SafetyEvent, Scene
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+    from hrc_planner import inputs
     from hrc_planner.pomdp.planners import ALGORITHMS, PlannerInput
     from hrc_prm.robot import JOINT_NAMES
 
@@ -164,23 +178,34 @@ def main(argv=None) -> int:
             self.goal_ids = list(self.roadmap.goal_ids)
             self.goal_index = {g: i for i, g in enumerate(self.goal_ids)}
             self.human_ids = [h.id for h in self.scenario.humans]
-            self.joint_index = None
             self.q = None
             self.qdot = None
-            self.t_joint = -math.inf
+            self.joint_stamp = None
             self.hands = {h: None for h in self.human_ids}
             self.hand_vel = {h: np.zeros(3) for h in self.human_ids}
             self.hand_stamp = {h: None for h in self.human_ids}
-            self.t_hand = {h: -math.inf for h in self.human_ids}
             self.beliefs = {h: None for h in self.human_ids}
             self.true_goal = {h: "" for h in self.human_ids}
             self.remaining = set(self.goal_ids)
-            self.counters = {"decisions": 0, "brakes": 0, "stale_brakes": 0, "rejected_joint_states": 0,
-                             "rejected_hands": 0, "rejected_beliefs": 0, "unknown_can_ids": 0}
+            self.have_scene = False
+            self.box = inputs.workspace_box(self.scenario.table.center, self.scenario.table.size,
+                                            p["workspace_margin_m"], p["workspace_height_m"])
+            self.can_positions = {c.id: np.asarray(c.position, float) for c in self.scenario.cans}
+            # Watchdogs on the age of the last valid message (node monotonic time).
+            self.dogs = {"joint_state": inputs.Watchdog("joint_state", p["joint_timeout_s"])}
+            for h in self.human_ids:
+                self.dogs[f"hand.{h}"] = inputs.Watchdog(f"hand.{h}", p["hand_timeout_s"])
+                self.dogs[f"belief.{h}"] = inputs.Watchdog(f"belief.{h}", p["belief_timeout_s"])
+            self.counters = {"decisions": 0, "brakes": 0, "stale_brakes": 0, "watchdog_brakes": 0}
+            self.rejections = inputs.Rejections(lambda m: self.get_logger().warning(m),
+                                                period=p["log_throttle_s"])
             self._last_log = {}
+            self._suspect = False     # the watchdog saw stale input once: brake if it persists
+            self._braking = False     # a stale-input brake was sent and nothing moved since
             self.pub_traj = self.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory", qos(10))
             self.pub_status = self.create_publisher(PlannerStatus, "/planner/status", qos(10))
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos(10))
+            self.pub_events = self.create_publisher(SafetyEvent, "/safety/events", qos(100))
             self.create_subscription(JointState, "/joint_states", self.on_joints, qos(10))
             self.create_subscription(Scene, "/scene", self.on_scene, qos(1, latched=True))
             for h in self.human_ids:
@@ -193,103 +218,146 @@ def main(argv=None) -> int:
                                              lambda m, h=h: self.true_goal.__setitem__(h, m.goal_id), qos(10))
             self.timer = self.create_timer(p["control_period_s"], self.tick)
             self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
+            self.watchdog_timer = self.create_timer(max(p["watchdog_period_s"], 0.005), self.on_watchdog)
             self.get_logger().info(
                 f"planner: {p['algorithm']}, {len(self.roadmap.nodes)} roadmap nodes, "
                 f"{len(self.goal_ids)} cans, humans {self.human_ids}, period {p['control_period_s']} s")
 
         # -- inputs ------------------------------------------------------------------------
-        def warn(self, key, msg, period=2.0):
+        def warn(self, key, msg, period=None):
             now = time.monotonic()
-            if now - self._last_log.get(key, -1e9) >= period:
+            if now - self._last_log.get(key, -1e9) >= (self.p["log_throttle_s"] if period is None else period):
                 self._last_log[key] = now
                 self.get_logger().warning(f"{msg} (counted: {self.counters.get(key, 0)})")
 
+        def now_s(self):
+            return self.get_clock().now().nanoseconds * 1e-9
+
+        @staticmethod
+        def stamp_s(stamp):
+            return stamp.sec + 1e-9 * stamp.nanosec
+
         def on_joints(self, msg):
-            if self.joint_index is None or len(msg.name) != len(self.joint_index):
-                try:
-                    self.joint_index = [list(msg.name).index(j) for j in JOINT_NAMES]
-                except ValueError:
-                    self.counters["rejected_joint_states"] += 1
-                    self.warn("rejected_joint_states", f"joint state lacks UR5e joints: {list(msg.name)}")
-                    self.joint_index = None
-                    return
-            pos = np.asarray(msg.position, dtype=float)
-            if len(pos) != len(msg.name) or not np.all(np.isfinite(pos)):
-                self.counters["rejected_joint_states"] += 1
-                self.warn("rejected_joint_states", "joint state with NaN/inf or wrong length dropped")
+            p = self.p
+            res = inputs.check_joint_state(
+                msg.name, msg.position, msg.velocity, self.stamp_s(msg.header.stamp), self.now_s(),
+                JOINT_NAMES, self.robot.joint_lower, self.robot.joint_upper, self.joint_stamp,
+                p["max_stamp_age_s"], p["max_stamp_future_s"])
+            if res.reason is not None:
+                self.rejections.reject("joint_state", res.reason, res.detail)
                 return
-            self.q = pos[self.joint_index]
-            vel = np.asarray(msg.velocity, dtype=float)
-            self.qdot = vel[self.joint_index] if len(vel) == len(msg.name) and np.all(np.isfinite(vel)) else None
-            self.t_joint = time.monotonic()
+            self.q, self.qdot = res.q, res.qdot
+            self.joint_stamp = self.stamp_s(msg.header.stamp)
+            self.dogs["joint_state"].feed(time.monotonic())
 
         def on_hand(self, h, msg):
-            p = np.array([msg.point.x, msg.point.y, msg.point.z])
-            if not np.all(np.isfinite(p)) or np.any(np.abs(p) > 10.0):
-                self.counters["rejected_hands"] += 1
-                self.warn("rejected_hands", f"{h}: hand point {p.tolist()} dropped (NaN/inf or outside the workspace)")
+            pt = np.array([msg.point.x, msg.point.y, msg.point.z])
+            stamp = self.stamp_s(msg.header.stamp)
+            reason, detail = inputs.check_hand(pt, msg.header.frame_id, stamp, self.now_s(), self.box,
+                                               self.hand_stamp[h], self.p["max_stamp_age_s"],
+                                               self.p["max_stamp_future_s"])
+            if reason is not None:
+                self.rejections.reject("hand", reason, f"{h}: {detail}")
                 return
-            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             last, t_last = self.hands[h], self.hand_stamp[h]
-            if last is not None and t_last is not None:
-                if stamp <= t_last:
-                    self.counters["rejected_hands"] += 1
-                    self.warn("rejected_hands", f"{h}: hand point stamped {stamp:.3f} not after {t_last:.3f}, dropped")
-                    return
-                if stamp - t_last < 0.5:
-                    # Low-pass: the hand's phase (reach / grasp / carry) is read off this.
-                    self.hand_vel[h] = 0.7 * self.hand_vel[h] + 0.3 * (p - last) / (stamp - t_last)
-            self.hands[h] = p
+            if last is not None and t_last is not None and stamp - t_last < 0.5:
+                # Low-pass: the hand's phase (reach / grasp / carry) is read off this.
+                self.hand_vel[h] = 0.7 * self.hand_vel[h] + 0.3 * (pt - last) / (stamp - t_last)
+            self.hands[h] = pt
             self.hand_stamp[h] = stamp
-            self.t_hand[h] = time.monotonic()
+            self.dogs[f"hand.{h}"].feed(time.monotonic())
 
         def on_belief(self, h, msg):
-            probs = np.asarray(msg.probabilities, dtype=float)
-            if len(probs) != len(msg.goal_ids) or not np.all(np.isfinite(probs)) or np.any(probs < 0):
-                self.counters["rejected_beliefs"] += 1
-                self.warn("rejected_beliefs", f"{h}: malformed goal belief dropped")
+            reason, detail, b = inputs.check_belief(
+                msg.goal_ids, msg.probabilities, self.goal_index, msg.human_id, h,
+                self.stamp_s(msg.header.stamp), self.now_s(), self.p["max_stamp_age_s"],
+                self.p["max_stamp_future_s"])
+            if reason is not None:
+                self.rejections.reject("goal_belief", reason, f"{h}: {detail}")
                 return
-            b = np.zeros(len(self.goal_ids))
-            for gid, pr in zip(msg.goal_ids, probs):
-                if gid in self.goal_index:
-                    b[self.goal_index[gid]] = pr
-                else:
-                    self.counters["unknown_can_ids"] += 1
-                    self.warn("unknown_can_ids", f"{h}: belief names unknown can {gid!r}")
             self.beliefs[h] = b
+            self.dogs[f"belief.{h}"].feed(time.monotonic())
 
         def on_scene(self, msg):
-            ids = {o.id for o in msg.objects}
-            unknown = ids - set(self.goal_ids)
-            if unknown:
-                self.counters["unknown_can_ids"] += len(unknown)
-                self.warn("unknown_can_ids", f"scene names cans not in the roadmap: {sorted(unknown)}")
-            self.remaining = ids & set(self.goal_ids)
+            objs = [inputs.SceneObjectIn(o.id, (o.position.x, o.position.y, o.position.z),
+                                         o.radius, o.height) for o in msg.objects]
+            reason, detail, ids = inputs.check_scene(objs, self.can_positions, msg.scenario,
+                                                     self.scenario.name, msg.header.frame_id)
+            if reason is not None:
+                self.rejections.reject("scene", reason, detail)
+                return
+            self.remaining = ids
+            self.have_scene = True
+
+        # -- watchdogs ----------------------------------------------------------------------
+        def stale_reason(self, now):
+            """Why the planner must not move now ('' when every input is fresh); also counts
+            each watchdog's firing (fresh -> stale) with a throttled log line and an event."""
+            for name, dog in self.dogs.items():
+                edge = dog.update(now)
+                if edge == "fired":
+                    detail = f"no valid {name} for {dog.age(now):.3f} s > {dog.timeout:g} s: braking"
+                    self.rejections.fire(name, detail)
+                    self.safety_event(SafetyEvent.WATCHDOG, name, detail)
+                elif edge == "recovered" and dog.fired:
+                    self.warn(f"recovered.{name}", f"watchdog {name}: input back after "
+                                                   f"{dog.fired} firing(s)")
+            parts = []
+            if self.q is None or self.dogs["joint_state"].stale:
+                parts.append("stale joint state")
+            if not self.have_scene:
+                parts.append("no scene")
+            hands = [h for h in self.human_ids if self.dogs[f"hand.{h}"].stale]
+            if hands:
+                parts.append(f"stale hand {','.join(hands)}")
+            beliefs = [h for h in self.human_ids if self.dogs[f"belief.{h}"].stale]
+            if beliefs:
+                parts.append(f"stale belief {','.join(beliefs)}")
+            return "; ".join(parts)
+
+        def on_watchdog(self):
+            """Between control steps: brake at once when an input stays stale for two checks
+            (the first check after a long control step runs before the messages that arrived
+            during it are taken, so one stale reading alone may be an artefact)."""
+            reason = self.stale_reason(time.monotonic())
+            if reason and self._suspect and not self._braking:
+                self.counters["watchdog_brakes"] += 1
+                self.brake(reason)
+            self._suspect = bool(reason)
+
+        def brake(self, reason):
+            """The stopping path along the current motion (hold when no joint state yet)."""
+            remaining = np.array([g in self.remaining for g in self.goal_ids])
+            if self.q is not None:
+                self.counters["stale_brakes"] += 1
+                self.warn("stale_brakes", f"braking: {reason}")
+                hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)
+                         for h in self.human_ids]
+                dec = self.planner.stop(PlannerInput(self.q.copy(), hands, remaining,
+                                                     [remaining.astype(float)] * len(hands),
+                                                     qdot=self.qdot), reason)
+                self.command(dec.waypoints, dec.times)
+                self._braking = True
+            self.status("brake", "", -1, 0.0, {}, reason)
+
+        def safety_event(self, kind, what, detail):
+            ev = SafetyEvent()
+            ev.header.stamp = self.get_clock().now().to_msg()
+            ev.header.frame_id = "world"
+            ev.kind = int(kind)
+            ev.agent_a = "planner"
+            ev.agent_b = what
+            ev.distance = math.nan
+            ev.detail = detail
+            self.pub_events.publish(ev)
 
         # -- the control step ---------------------------------------------------------------
         def tick(self):
-            now = time.monotonic()
-            p = self.p
-            reason = ""
-            if self.q is None or now - self.t_joint > p["joint_timeout_s"]:
-                reason = "stale joint state"
-            else:
-                stale = [h for h in self.human_ids if now - self.t_hand[h] > p["hand_timeout_s"]]
-                if stale:
-                    reason = f"stale hand {','.join(stale)}"
-            remaining = np.array([g in self.remaining for g in self.goal_ids])
+            reason = self.stale_reason(time.monotonic())
             if reason:
-                if self.q is not None:
-                    self.counters["stale_brakes"] += 1
-                    self.warn("stale_brakes", f"braking: {reason}")
-                    hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)
-                             for h in self.human_ids]
-                    dec = self.planner.stop(PlannerInput(self.q.copy(), hands, remaining,
-                                                         [remaining.astype(float)] * len(hands),
-                                                         qdot=self.qdot), reason)
-                    self.command(dec.waypoints, dec.times)
-                self.status("brake", "", -1, 0.0, {}, reason)
+                self.brake(reason)
                 return
+            remaining = np.array([g in self.remaining for g in self.goal_ids])
             probs = [self.beliefs[h] if self.beliefs[h] is not None else remaining.astype(float)
                      for h in self.human_ids]
             true_goals = [self.goal_index.get(self.true_goal[h], -1) for h in self.human_ids]
@@ -301,6 +369,7 @@ def main(argv=None) -> int:
             if dec.kind == "brake":
                 self.counters["brakes"] += 1
             self.command(dec.waypoints, dec.times)
+            self._braking = False
             target = self.goal_ids[dec.target] if dec.target >= 0 else ""
             self.status(dec.kind, target, -1, dec.planning_time_s, dec.stats, dec.stats.get("reason", ""))
 
@@ -339,10 +408,18 @@ def main(argv=None) -> int:
             arr = DiagnosticArray()
             arr.header.stamp = self.get_clock().now().to_msg()
             st = DiagnosticStatus(name="hrc_planner/planner", hardware_id="ur5e")
-            bad = sum(v for k, v in self.counters.items() if k.startswith(("rejected", "unknown")))
-            st.level = DiagnosticStatus.WARN if bad or self.counters["stale_brakes"] else DiagnosticStatus.OK
-            st.message = "inputs rejected" if bad else ("braking on stale input" if self.counters["stale_brakes"] else "ok")
-            st.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+            rej = self.rejections
+            now = time.monotonic()
+            stale = [n for n, d in self.dogs.items() if d.is_stale(now)]
+            st.level = DiagnosticStatus.WARN if rej.rejected_total or stale else DiagnosticStatus.OK
+            st.message = (f"stale: {', '.join(stale)}" if stale else
+                          f"{rej.rejected_total} inputs rejected" if rej.rejected_total else "ok")
+            values = dict(self.counters)
+            values.update(rej.values())
+            values["have_scene"] = self.have_scene
+            for n, d in self.dogs.items():
+                values[f"age.{n}"] = f"{d.age(now):.3f}" if math.isfinite(d.age(now)) else "never"
+            st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
             arr.status = [st]
             self.pub_diag.publish(arr)
 
