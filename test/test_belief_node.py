@@ -106,6 +106,9 @@ def test_scripted_reach_bad_inputs_and_stale_decay(ros_graph):
     assert d["dropped_non_finite"] == "2" and d["dropped_out_of_order"] == "1"
     assert d["dropped_outside_workspace"] == "1" and d["dropped_wrong_frame"] == "1"
     assert d["accepted"] == "10"
+    # the same counts under the keys every hrc node uses on /diagnostics
+    assert d["rejected.hand.non_finite"] == "2" and d["rejected.hand.out_of_order"] == "1"
+    assert d["rejected_total"] == "5"
     nxt = send_and_wait(g, hand_pub, beliefs, goal_b)
     assert nxt.points_in_reach == 11 and not nxt.stale        # the bad ones were not used
     assert nxt.probabilities[1] > 0.99
@@ -117,6 +120,9 @@ def test_scripted_reach_bad_inputs_and_stale_decay(ros_graph):
     assert decaying[0] > decaying[-1] and all(b <= a + 1e-12 for a, b in zip(decaying, decaying[1:]))
     assert diag(diags.wait_for(lambda ms: int(diag(ms).get("stale_beliefs_published", 0)) > 0,
                                timeout=10))["dropped_total"] == "5"
+    # the stale-hand watchdog fired once for this silence, and says so on /diagnostics
+    assert diag(diags.wait_for(lambda ms: diag(ms).get("watchdog.hand.human") == "1",
+                               timeout=10))["watchdog_total"] == "1"
 
     # The can is taken (the scene changes): the belief renormalises over what is left.
     scene_pub.publish(scene_msg(g, {"can_a": CANS["can_a"]}))

@@ -5,16 +5,11 @@ Messages in, core calls, messages out; nothing else. See `belief_tracker --help`
 from __future__ import annotations
 
 import math
-import re
 import signal
 import sys
 
+from .inputs import ABS_LIMIT_M, MAX_HUMANS, human_id_reason  # noqa: F401 (re-exported)
 from .params import load_defaults, usage
-
-
-_HUMAN_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
-MAX_HUMANS = 16
-ABS_LIMIT_M = 100.0      # hand points and cans beyond this from the origin are garbage
 
 
 def _help_requested(argv) -> bool:
@@ -70,6 +65,7 @@ def _make_node_class():
 
     from .goal_inference import GoalInference, InferenceParams
     from .hand_filter import HandFilter, workspace_box
+    from .inputs import Rejections, check_scene_objects, table_ok
 
     def to_time(t: float) -> Time:
         sec = math.floor(t)
@@ -104,6 +100,8 @@ def _make_node_class():
             self.goal_list: tuple = ([], np.zeros((0, 3)))
             self.bad_scene_objects = 0
             self.core_rejected = 0
+            self.rej = Rejections(lambda m: self.get_logger().warning(m), period=self.throttle)
+            self.hand_stale: dict[str, bool] = {}
             self.untracked_humans: set[str] = set()
             self.before_scene = 0
             self.have_scene = False
@@ -141,6 +139,7 @@ def _make_node_class():
             self.filters[h] = f
             self.last_rx[h] = None        # node-clock time of the last accepted point
             self.stale_published[h] = 0
+            self.hand_stale[h] = False
             self.pubs[h] = self.create_publisher(GoalBelief, f"/{h}/goal_belief", self.belief_qos)
             self.create_subscription(PointStamped, f"/{h}/hand",
                                      lambda msg, h=h: self.on_hand(h, msg), self.hand_qos)
@@ -158,31 +157,27 @@ def _make_node_class():
                 fn(*args)
             except Exception as e:  # noqa: BLE001
                 self.core_rejected += 1
+                self.rej.counts["rejected.internal_error"] = self.core_rejected
                 self.get_logger().error(f"{what}: input ignored after an internal error: "
                                         f"{type(e).__name__}: {e} ({self.core_rejected} so far)",
                                         throttle_duration_sec=self.throttle)
 
         def _on_scene(self, msg) -> None:
-            ids, pos = [], []
-            for obj in msg.objects:
-                p = obj.position
-                v = (p.x, p.y, p.z + self.goal_height_fraction * obj.height)
-                if (not all(math.isfinite(c) and abs(c) <= ABS_LIMIT_M for c in v) or not obj.id
-                        or obj.id in ids):
-                    self.bad_scene_objects += 1
-                    self.get_logger().warn(
-                        f"/scene: ignoring object {obj.id!r} (non-finite or beyond "
-                        f"{ABS_LIMIT_M:g} m, empty or duplicate id; {self.bad_scene_objects} so "
-                        f"far)", throttle_duration_sec=self.throttle)
-                    continue
-                ids.append(obj.id)
-                pos.append(v)
+            chk = check_scene_objects(
+                [(o.id, (o.position.x, o.position.y, o.position.z), o.height) for o in msg.objects],
+                self.goal_height_fraction, ABS_LIMIT_M)
+            for reason, detail in chk.rejected:      # each bad object is ignored, not the scene
+                self.bad_scene_objects += 1
+                self.rej.reject("scene", reason, f"ignoring {detail}")
+            ids, pos = chk.ids, chk.goals
             tp, ts = msg.table_pose.position, msg.table_size
             center, size = (tp.x, tp.y, tp.z), (ts.x, ts.y, ts.z)
             box = None
-            if all(math.isfinite(c) and abs(c) <= ABS_LIMIT_M for c in center + size) \
-                    and min(size) > 0:
+            if table_ok(center, size, ABS_LIMIT_M):
                 box = workspace_box(center, size, self.margin, self.height)
+            else:
+                self.rej.reject("scene", "bad_table", f"table pose {center} size {size}: no "
+                                                      f"workspace box until a good scene")
             self.box = box
             self.goal_list = (ids, np.array(pos).reshape(-1, 3))
             for h in self.human_ids:
@@ -193,11 +188,11 @@ def _make_node_class():
                 for h in msg.human_ids:
                     if h in self.est:
                         continue
-                    if not _HUMAN_ID.match(h) or len(self.est) >= MAX_HUMANS:
+                    why = human_id_reason(h, len(self.est), MAX_HUMANS)
+                    if why is not None:
                         self.bad_scene_objects += 1
-                        self.get_logger().warn(f"/scene: not tracking human id {h!r} (not a "
-                                               f"topic name, or over {MAX_HUMANS} humans)",
-                                               throttle_duration_sec=self.throttle)
+                        self.rej.reject("scene", why, f"not tracking human id {h!r} (not a "
+                                                      f"topic name, or over {MAX_HUMANS} humans)")
                         continue
                     self._add_human(str(h))
                     self.get_logger().info(f"tracking {h} (from /scene)")
@@ -225,14 +220,14 @@ def _make_node_class():
             f = self.filters[h]
             reason = f.check(stamp, p, msg.header.frame_id, now)
             if reason is not None:
-                self.get_logger().warn(
-                    f"/{h}/hand: dropped point ({reason}; {f.dropped[reason]} {reason}, "
-                    f"{f.dropped_total} dropped in all)", throttle_duration_sec=self.throttle)
+                self.rej.reject("hand", reason, f"/{h}/hand: dropped point ({f.dropped_total} "
+                                                f"dropped in all)")
                 return
             try:
                 self.est[h].update(stamp, p)
             except ValueError as e:     # the filter should make this impossible; never crash
                 self.core_rejected += 1
+                self.rej.counts["rejected.internal_error"] = self.core_rejected
                 self.get_logger().error(f"/{h}/hand: core rejected a point: {e} "
                                         f"({self.core_rejected} so far)",
                                         throttle_duration_sec=self.throttle)
@@ -292,6 +287,13 @@ def _make_node_class():
                 if self.last_rx[h] is None or not self.have_scene:
                     continue
                 probs, stale = self.est[h].decayed(now - self.last_rx[h])
+                if stale and not self.hand_stale[h]:      # the watchdog fires (once per outage)
+                    self.rej.fire(f"hand.{h}", f"no hand point for {now - self.last_rx[h]:.2f} s: "
+                                               f"the belief decays to the prior")
+                elif not stale and self.hand_stale[h]:
+                    self.get_logger().info(f"/{h}/hand: back, belief follows the hand again",
+                                           throttle_duration_sec=self.throttle)
+                self.hand_stale[h] = stale
                 if stale:
                     self.stale_published[h] += 1
                     self.publish_belief(h, self.get_clock().now().to_msg(), stale=True,
@@ -318,7 +320,8 @@ def _make_node_class():
                           "noise_estimate": f"{est.noise_estimate:.4f}",
                           "beta_effective": f"{est.beta_effective:.1f}",
                           **{f"resets_{r}": n for r, n in est.reset_counts.items()},
-                          "hand_age_s": "" if age is None else f"{age:.3f}"}
+                          "hand_age_s": "" if age is None else f"{age:.3f}",
+                          **self.rej.values()}
                 st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
                 arr.status.append(st)
             self.diag_pub.publish(arr)

@@ -7,6 +7,7 @@ drop-off, grasp points) from the scenario, so human and world agree on every dis
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -33,7 +34,35 @@ publishes: /<human_id>/hand (geometry_msgs/PointStamped, frame world, reliable, 
            /<human_id>/true_goal (hrc_msgs/HumanGoal, reliable + transient local, depth 1)
            /diagnostics (diagnostic_msgs/DiagnosticArray, 1 Hz)
 subscribes: /scene (hrc_msgs/Scene, reliable + transient local, depth 1)
+A /scene of another scenario or frame, with a duplicate, unknown or misplaced can or NaN/inf
+is rejected as a whole (the hands keep the last good one), counted as
+rejected.scene.<reason> on /diagnostics and logged, throttled.
 """
+CAN_POSITION_TOLERANCE = 0.05   # m: a can this far from the scenario's position is not that can
+
+
+def scene_reason(objects, scenario_cans: dict, scenario: str = "", expected_scenario: str = "",
+                 frame_id: str = "", tolerance: float = CAN_POSITION_TOLERANCE):
+    """Pure check of a /scene for the simulated human: objects are (id, (x, y, z), radius,
+    height); scenario_cans maps can id -> (x, y, z). Returns (reason, detail) or (None, "")."""
+    if scenario and expected_scenario and scenario != expected_scenario:
+        return "scenario", f"scene of scenario {scenario!r}, this node simulates {expected_scenario!r}"
+    if frame_id not in ("", "world"):
+        return "wrong_frame", f"frame {frame_id!r}"
+    ids = [str(o[0]) for o in objects]
+    if len(set(ids)) != len(ids):
+        return "duplicate_id", f"duplicate can ids in {ids[:8]}"
+    for cid, pos, radius, height in objects:
+        vals = [float(v) for v in pos] + [float(radius), float(height)]
+        if not all(math.isfinite(v) for v in vals):
+            return "non_finite", f"can {cid!r} has NaN/inf"
+        if cid not in scenario_cans:
+            return "unknown_id", f"can {cid!r} is not in the scenario"
+        ref = scenario_cans[cid]
+        d = math.dist([float(v) for v in pos], [float(v) for v in ref])
+        if d > tolerance:
+            return "position_mismatch", f"can {cid!r} {d:.3f} m from its scenario position"
+    return None, ""
 
 
 def make_node():
@@ -67,8 +96,9 @@ def make_node():
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos_reliable(10))
             self.create_subscription(Scene, "/scene", self.on_scene, qos_reliable(1, latched=True))
             self.remaining: list[str] | None = None  # None until the first /scene
-            self.counters = {"scenes": 0, "rejected.scene.unknown_id": 0,
-                             "rejected.scene.scenario": 0, "timer_overruns": 0}
+            self.counters = {"scenes": 0, "timer_overruns": 0}
+            self.can_positions = {c.id: tuple(float(v) for v in c.position)
+                                  for c in self.scenario.cans}
             self._last_goal = {}
             self._t0 = None
             self._steps = 0
@@ -80,22 +110,20 @@ def make_node():
                 f"waiting for /scene")
 
         def on_scene(self, msg):
-            ids = [o.id for o in msg.objects]
-            known = set(self.scenario.can_ids)
-            unknown = [i for i in ids if i not in known]
-            if unknown:
-                self.counters["rejected.scene.unknown_id"] += 1
-                self.throttle("scene.unknown", self.get_logger().warning,
-                              f"/scene names cans {unknown} that scenario "
-                              f"{self.scenario.name!r} does not have: ignored")
-            if msg.scenario and msg.scenario != self.scenario.name:
-                self.counters["rejected.scene.scenario"] += 1
-                self.throttle("scene.name", self.get_logger().warning,
-                              f"/scene is scenario {msg.scenario!r}, this node simulates "
-                              f"{self.scenario.name!r}")
+            objs = [(o.id, (o.position.x, o.position.y, o.position.z), o.radius, o.height)
+                    for o in msg.objects]
+            reason, detail = scene_reason(objs, self.can_positions, msg.scenario,
+                                          self.scenario.name, msg.header.frame_id)
+            if reason is not None:
+                key = f"rejected.scene.{reason}"
+                self.counters[key] = self.counters.get(key, 0) + 1
+                self.throttle(key, self.get_logger().warning,
+                              f"/scene rejected ({detail}); the hands keep the last good scene "
+                              f"[{key}: {self.counters[key]} so far]")
+                return
             self.counters["scenes"] += 1
             first = self.remaining is None
-            self.remaining = [i for i in ids if i in known]
+            self.remaining = [o[0] for o in objs]
             if first:
                 self._t0 = time.monotonic()
                 self.get_logger().info(f"first /scene: {len(self.remaining)} cans; starting")
@@ -132,7 +160,7 @@ def make_node():
                 self._last_diag = now
                 st = DiagnosticStatus()
                 st.name = "hrc_sim/human"
-                bad = self.counters["rejected.scene.unknown_id"] + self.counters["rejected.scene.scenario"]
+                bad = sum(v for k, v in self.counters.items() if k.startswith("rejected."))
                 st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
                 st.message = f"{bad} rejected inputs" if bad else "ok"
                 vals = dict(self.counters)
