@@ -1,13 +1,16 @@
 """Integration-test harness: real processes over DDS, isolated and always cleaned up.
 
 Every `RosGraph` gets its own ROS domain id and localhost-only discovery, so test runs never
-see each other (or a stack someone else runs on the machine). Processes start in their own
+see each other (or a stack someone else runs on the machine). The id is reserved with the same
+lock files as scripts/run_stack.sh (an exclusive `flock` on ${TMPDIR:-/tmp}/hrc-domains/<id>.lock,
+held for the graph's life), so tests and run_stack.sh runs never share a domain. Processes start in their own
 process groups and are stopped with SIGINT, then SIGKILL after a timeout, one after another:
 Fast DDS sometimes hangs in `destroy_participant` when many participants stop at once
 (see ../shared/ENVIRONMENT.md). Waiting is always by deadline, never by fixed sleeps.
 """
 from __future__ import annotations
 
+import fcntl
 import itertools
 import os
 import signal
@@ -29,14 +32,73 @@ INSTALL = Path(os.environ.get("HRC_INSTALL_DIR", REPO_ROOT / "install"))
 _domain_counter = itertools.count()
 
 
-def unique_domain_id() -> int:
-    """A domain id in [1, 100] that differs between graphs of one run and (likely) between runs.
+DOMAIN_MIN, DOMAIN_MAX = 1, 100   # ids above ~101 collide with ephemeral ports on Linux
 
-    Ids above ~101 collide with ephemeral ports on Linux, so the range is kept small; the
-    process id spreads concurrent test runs apart.
+
+def lock_dir() -> Path:
+    """Where domain ids are reserved; the same folder scripts/run_stack.sh uses."""
+    return Path(os.environ.get("TMPDIR") or "/tmp") / "hrc-domains"
+
+
+class DomainLock:
+    """An exclusive flock on <lock_dir>/<id>.lock for one ROS domain id, held until release().
+
+    The lock lives with the open file: it goes when the process dies, however it dies, so a
+    crashed run never leaves an id reserved.
     """
-    base = int(os.environ.get("HRC_TEST_DOMAIN_BASE", os.getpid() % 97))
-    return 1 + (base + 13 * next(_domain_counter)) % 100
+
+    def __init__(self, domain_id: int, fd: int):
+        self.domain_id = domain_id
+        self._fd: int | None = fd
+
+    @classmethod
+    def try_lock(cls, domain_id: int) -> "DomainLock | None":
+        d = lock_dir()
+        d.mkdir(parents=True, exist_ok=True)
+        fd = os.open(d / f"{domain_id}.lock", os.O_WRONLY | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            return None
+        return cls(domain_id, fd)
+
+    @classmethod
+    def acquire(cls) -> "DomainLock":
+        """A free id in [DOMAIN_MIN, DOMAIN_MAX], starting from a per-process offset (so
+        concurrent runs rarely probe the same ids), then the next candidates in turn."""
+        base = int(os.environ.get("HRC_TEST_DOMAIN_BASE", os.getpid() % 97))
+        n = DOMAIN_MAX - DOMAIN_MIN + 1
+        start = base + 13 * next(_domain_counter)
+        for k in range(n):
+            lock = cls.try_lock(DOMAIN_MIN + (start + k) % n)
+            if lock is not None:
+                return lock
+        raise RuntimeError(f"no free ROS domain id in {DOMAIN_MIN}..{DOMAIN_MAX} "
+                           f"(all locked in {lock_dir()})")
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def release(self) -> None:
+        if self._fd is not None:
+            try:
+                fcntl.flock(self._fd, fcntl.LOCK_UN)
+            finally:
+                os.close(self._fd)
+                self._fd = None
+
+
+def unique_domain_id() -> int:
+    """A free domain id, reserved until this process exits (prefer `DomainLock.acquire`,
+    which can be released)."""
+    lock = DomainLock.acquire()
+    _held_forever.append(lock)
+    return lock.domain_id
+
+
+_held_forever: list[DomainLock] = []
 
 
 def reliable(depth: int = 100, transient_local: bool = False) -> QoSProfile:
@@ -136,7 +198,9 @@ class RosGraph:
     """A set of processes on one isolated ROS domain, plus an rclpy node in the test process."""
 
     def __init__(self, log_dir: Path, domain_id: int | None = None):
-        self.domain_id = unique_domain_id() if domain_id is None else domain_id
+        # A given id is used as is (locked too when it is free); otherwise a free, locked one.
+        self.domain_lock = DomainLock.acquire() if domain_id is None else DomainLock.try_lock(domain_id)
+        self.domain_id = self.domain_lock.domain_id if domain_id is None else domain_id
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = dict(os.environ)
@@ -149,8 +213,13 @@ class RosGraph:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         self.processes: list[ManagedProcess] = []
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=self.domain_id,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(context=self.context, domain_id=self.domain_id,
+                       signal_handler_options=SignalHandlerOptions.NO)
+        except Exception:
+            if self.domain_lock is not None:
+                self.domain_lock.release()
+            raise
         self.node = rclpy.create_node(f"hrc_test_{os.getpid()}", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -200,6 +269,8 @@ class RosGraph:
         finally:
             if self.context.ok():
                 rclpy.shutdown(context=self.context)
+            if self.domain_lock is not None:   # every process of the graph is gone: free the id
+                self.domain_lock.release()
 
     def describe_processes(self) -> str:
         lines = []
