@@ -20,12 +20,14 @@
     d_far: 0.0
     lookahead_steps: 3
     # Watchdogs (brake on stale input). The human publishes hand points at 50 Hz and the
-    # belief tracker a belief per hand point (0.15 s: 7 missed messages, leaving time to stop
-    # within 0.3 s of a source dying); the world joint states at 100 Hz.
-    hand_timeout_s: 0.15
+    # belief tracker a belief per hand point: 0.1 s is 5 missed messages and leaves time to
+    # stop within 0.3 s of a source dying when the arm is slow (from full speed the
+    # acceleration limit alone takes 0.5 s); the world publishes joint states at 100 Hz.
+    hand_timeout_s: 0.1
     joint_timeout_s: 0.3
-    belief_timeout_s: 0.15
+    belief_timeout_s: 0.1
     watchdog_period_s: 0.02
+    watchdog_stop: fastest
     # Input checks: stamps, workspace of the hand (the table grown by the margin, up to the
     # height above the table top), throttle of the rejection log lines.
     max_stamp_age_s: 1.0

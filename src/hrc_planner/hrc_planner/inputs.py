@@ -228,7 +228,11 @@ class Watchdog:
     stale: bool = True
     fired: int = 0
 
+    max_gap: float = 0.0      # longest time between two valid messages so far (diagnostics)
+
     def feed(self, now: float) -> None:
+        if math.isfinite(self.last):
+            self.max_gap = max(self.max_gap, now - self.last)
         self.last = now
 
     def age(self, now: float) -> float:
@@ -248,3 +252,16 @@ class Watchdog:
             edge = "recovered"
         self.stale = s
         return edge
+
+
+def stopping_point(q, qdot, a_max, lower, upper, min_time: float = 0.02) -> tuple[np.ndarray, float]:
+    """The fastest stop along the current joint-space direction: every joint decelerates
+    uniformly so all stop together after T = max_j |qdot_j| / a_max_j, at q + qdot T / 2
+    (clipped to the joint limits). Returns (q_stop, T); T >= min_time."""
+    q = np.asarray(q, float)
+    v = np.zeros_like(q) if qdot is None else np.asarray(qdot, float)
+    if not np.all(np.isfinite(v)):
+        v = np.zeros_like(q)
+    t = float(np.max(np.abs(v) / np.asarray(a_max, float))) if v.size else 0.0
+    q_stop = np.clip(q + 0.5 * v * t, lower, upper)
+    return q_stop, max(t, min_time)

@@ -51,6 +51,8 @@ PARAMS = {
     "joint_timeout_s": (float, "brake when no valid joint state arrived for this long, s"),
     "belief_timeout_s": (float, "brake when no valid goal belief arrived for this long, s (0: off)"),
     "watchdog_period_s": (float, "period of the input-age watchdog between control steps, s"),
+    "watchdog_stop": (str, "brake on stale input: fastest (every joint at its acceleration limit, "
+                           "along the current motion) | path (the planner's stopping path)"),
     "max_stamp_age_s": (float, "inputs stamped longer ago than this are dropped, s"),
     "max_stamp_future_s": (float, "inputs stamped further ahead than this are dropped, s"),
     "workspace_margin_m": (float, "hand points beyond the table grown by this are dropped, m"),
@@ -170,6 +172,8 @@ def main(argv=None) -> int:
                 self.declare_parameter(name, typ(d[name]))
                 self.p[name] = typ(self.get_parameter(name).value)
             p = self.p
+            if p["watchdog_stop"] not in ("fastest", "path"):
+                raise ValueError(f"parameter watchdog_stop={p['watchdog_stop']!r}: fastest or path")
             if p["algorithm"] not in ALGORITHMS:
                 raise ValueError(f"parameter algorithm={p['algorithm']!r}: choose one of {ALGORITHMS}")
             self.get_logger().info(f"loading scenario {p['scenario']!r} and its roadmap")
@@ -202,6 +206,7 @@ def main(argv=None) -> int:
             self._last_log = {}
             self._suspect = False     # the watchdog saw stale input once: brake if it persists
             self._braking = False     # a stale-input brake was sent and nothing moved since
+            self._tick_end = -math.inf
             self.pub_traj = self.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory", qos(10))
             self.pub_status = self.create_publisher(PlannerStatus, "/planner/status", qos(10))
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos(10))
@@ -316,27 +321,40 @@ def main(argv=None) -> int:
             return "; ".join(parts)
 
         def on_watchdog(self):
-            """Between control steps: brake at once when an input stays stale for two checks
-            (the first check after a long control step runs before the messages that arrived
-            during it are taken, so one stale reading alone may be an artefact)."""
-            reason = self.stale_reason(time.monotonic())
-            if reason and self._suspect and not self._braking:
+            """Between control steps: brake at once when an input is stale. Right after a
+            control step the executor runs this before the messages that arrived during the
+            step are taken, so a stale reading then only counts when the next check agrees."""
+            now = time.monotonic()
+            reason = self.stale_reason(now)
+            just_after_step = now - self._tick_end < 0.5 * self.p["watchdog_period_s"] + 0.005
+            if reason and not self._braking and (self._suspect or not just_after_step):
                 self.counters["watchdog_brakes"] += 1
                 self.brake(reason)
             self._suspect = bool(reason)
 
         def brake(self, reason):
-            """The stopping path along the current motion (hold when no joint state yet)."""
+            """The stopping path along the current motion, sent once per stale spell: sending
+            it again each step from a slightly old joint state would pull the stopping arm
+            back and forth. Nothing is sent before the first joint state."""
             remaining = np.array([g in self.remaining for g in self.goal_ids])
-            if self.q is not None:
+            if self.q is not None and not self._braking:
                 self.counters["stale_brakes"] += 1
                 self.warn("stale_brakes", f"braking: {reason}")
-                hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)
-                         for h in self.human_ids]
-                dec = self.planner.stop(PlannerInput(self.q.copy(), hands, remaining,
-                                                     [remaining.astype(float)] * len(hands),
-                                                     qdot=self.qdot), reason)
-                self.command(dec.waypoints, dec.times)
+                if self.p["watchdog_stop"] == "fastest":
+                    # where the arm is now: the joint state is a few ms old
+                    lag = min(max(self.now_s() - (self.joint_stamp or 0.0), 0.0), 0.05)
+                    q = self.q if self.qdot is None else self.q + self.qdot * lag
+                    q_stop, t_stop = inputs.stopping_point(
+                        q, self.qdot, self.robot.acceleration_limits, self.robot.joint_lower,
+                        self.robot.joint_upper)
+                    self.command([q_stop], [t_stop])
+                else:
+                    hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)
+                             for h in self.human_ids]
+                    dec = self.planner.stop(PlannerInput(self.q.copy(), hands, remaining,
+                                                         [remaining.astype(float)] * len(hands),
+                                                         qdot=self.qdot), reason)
+                    self.command(dec.waypoints, dec.times)
                 self._braking = True
             self.status("brake", "", -1, 0.0, {}, reason)
 
@@ -353,6 +371,12 @@ def main(argv=None) -> int:
 
         # -- the control step ---------------------------------------------------------------
         def tick(self):
+            try:
+                self._tick()
+            finally:
+                self._tick_end = time.monotonic()
+
+        def _tick(self):
             reason = self.stale_reason(time.monotonic())
             if reason:
                 self.brake(reason)
@@ -419,6 +443,7 @@ def main(argv=None) -> int:
             values["have_scene"] = self.have_scene
             for n, d in self.dogs.items():
                 values[f"age.{n}"] = f"{d.age(now):.3f}" if math.isfinite(d.age(now)) else "never"
+                values[f"max_gap.{n}"] = f"{d.max_gap:.3f}"
             st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
             arr.status = [st]
             self.pub_diag.publish(arr)

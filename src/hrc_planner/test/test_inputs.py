@@ -162,3 +162,17 @@ def test_watchdog_fires_on_the_fresh_to_stale_edge_only():
     assert d.update(2.2) == "fired" and d.fired == 2
     off = I.Watchdog("x", 0.0)                           # timeout 0: off
     assert off.update(1e9) == "recovered" and not off.is_stale(1e9)
+
+
+def test_stopping_point_decelerates_every_joint_together_at_the_limit():
+    a = np.full(6, 2 * math.pi)
+    q = np.zeros(6)
+    v = np.array([math.pi, -math.pi / 2, 0, 0, 0, 0])
+    q_stop, t = I.stopping_point(q, v, a, LO, HI)
+    assert t == pytest.approx(0.5)                          # pi / (2 pi)
+    np.testing.assert_allclose(q_stop, [math.pi / 4, -math.pi / 8, 0, 0, 0, 0])
+    q_stop, t = I.stopping_point(q, None, a, LO, HI)        # unknown speed: hold
+    np.testing.assert_allclose(q_stop, q)
+    assert t == 0.02
+    q_stop, _ = I.stopping_point(np.full(6, 6.2), np.full(6, 3.0), a, LO, HI)
+    assert np.all(q_stop <= HI)
