@@ -211,13 +211,16 @@ def main(argv=None) -> int:
             self.pub_status = self.create_publisher(PlannerStatus, "/planner/status", qos(10))
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos(10))
             self.pub_events = self.create_publisher(SafetyEvent, "/safety/events", qos(100))
-            self.create_subscription(JointState, "/joint_states", self.on_joints, qos(10))
-            self.create_subscription(Scene, "/scene", self.on_scene, qos(1, latched=True))
+            self.create_subscription(JointState, "/joint_states",
+                                     self.guarded("joint_state", self.on_joints), qos(10))
+            self.create_subscription(Scene, "/scene", self.guarded("scene", self.on_scene),
+                                     qos(1, latched=True))
             for h in self.human_ids:
                 self.create_subscription(PointStamped, f"/{h}/hand",
-                                         lambda m, h=h: self.on_hand(h, m), qos(10))
+                                         self.guarded("hand", lambda m, h=h: self.on_hand(h, m)), qos(10))
                 self.create_subscription(GoalBelief, f"/{h}/goal_belief",
-                                         lambda m, h=h: self.on_belief(h, m), qos(10))
+                                         self.guarded("goal_belief", lambda m, h=h: self.on_belief(h, m)),
+                                         qos(10))
                 if p["algorithm"] == "oracle":
                     self.create_subscription(HumanGoal, f"/{h}/true_goal",
                                              lambda m, h=h: self.true_goal.__setitem__(h, m.goal_id), qos(10))
@@ -373,8 +376,25 @@ def main(argv=None) -> int:
         def tick(self):
             try:
                 self._tick()
+            except Exception as err:  # noqa: BLE001 - never die on odd input: count, log, brake
+                self.rejections.reject("internal", type(err).__name__,
+                                       f"control step failed: {err}; braking")
+                self._braking = False
+                try:
+                    self.brake(f"internal error {type(err).__name__}")
+                except Exception:  # noqa: BLE001
+                    pass
             finally:
                 self._tick_end = time.monotonic()
+
+        def guarded(self, source, fn):
+            """A subscription callback that counts and logs an unexpected error, never dies."""
+            def cb(msg):
+                try:
+                    fn(msg)
+                except Exception as err:  # noqa: BLE001
+                    self.rejections.reject(source, "internal_error", f"{type(err).__name__}: {err}")
+            return cb
 
         def _tick(self):
             reason = self.stale_reason(time.monotonic())
