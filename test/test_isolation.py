@@ -88,3 +88,90 @@ def test_a_graph_holds_its_lock_for_its_life_and_is_localhost_only(tmp_path):
     while _locked_elsewhere(g.domain_id) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not _locked_elsewhere(g.domain_id)
+
+
+# -- DDS security (SROS2 enclaves): see docs/SROS2.md --------------------------------------------
+TALK = r"""
+import sys, time, rclpy
+from std_msgs.msg import String
+rclpy.init()
+n = rclpy.create_node(sys.argv[1])
+got = []
+if sys.argv[2] == "pub":
+    p = n.create_publisher(String, "/hrc_sros2_check", 10)
+else:
+    n.create_subscription(String, "/hrc_sros2_check", lambda m: got.append(m.data), 10)
+print("started", flush=True)
+t0 = time.time()
+while time.time() - t0 < float(sys.argv[3]) and not got:
+    if sys.argv[2] == "pub":
+        p.publish(String(data="secret"))
+    rclpy.spin_once(n, timeout_sec=0.05)
+print("received", len(got), flush=True)
+n.destroy_node()
+rclpy.try_shutdown()
+"""
+
+
+def test_make_keystore_and_security_enforce(tmp_path):
+    """The keystore script makes valid, CA-signed identities and documents; with
+    ROS_SECURITY_STRATEGY=Enforce a node either talks only to authenticated peers (a Fast DDS
+    with security) or refuses to start (the PyPI wheels: built without -DSECURITY=ON)."""
+    ks = tmp_path / "keystore"
+    script = harness.REPO_ROOT / "scripts" / "make_keystore.sh"
+    out = subprocess.run([str(script), str(ks), "/hrc/talker", "/hrc/listener"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    ca = ks / "public" / "ca.cert.pem"
+    for enclave in ("talker", "listener"):
+        d = ks / "enclaves" / "hrc" / enclave
+        for f in ("cert.pem", "key.pem", "identity_ca.cert.pem", "permissions_ca.cert.pem",
+                  "governance.p7s", "permissions.p7s"):
+            assert (d / f).is_file(), f
+        assert subprocess.run(["openssl", "verify", "-CAfile", str(ca), str(d / "cert.pem")],
+                              capture_output=True, timeout=30).returncode == 0
+        for doc in ("governance.p7s", "permissions.p7s"):
+            v = subprocess.run(["openssl", "smime", "-verify", "-in", str(d / doc), "-CAfile",
+                                str(ca), "-out", os.devnull], capture_output=True, timeout=30)
+            assert v.returncode == 0, v.stderr
+        subject = subprocess.run(["openssl", "x509", "-in", str(d / "cert.pem"), "-noout",
+                                  "-subject"], capture_output=True, text=True, timeout=30).stdout
+        assert f"/hrc/{enclave}" in subject
+
+    lock = DomainLock.acquire()
+    try:
+        base = dict(os.environ, ROS_DOMAIN_ID=str(lock.domain_id),
+                    ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+        secure = dict(base, ROS_SECURITY_KEYSTORE=str(ks), ROS_SECURITY_ENABLE="true",
+                      ROS_SECURITY_STRATEGY="Enforce")
+
+        def run(name, role, env, enclave=None, seconds="8"):
+            e = dict(env)
+            if enclave:
+                e["ROS_SECURITY_ENCLAVE_OVERRIDE"] = enclave
+            return subprocess.Popen([sys.executable, "-c", TALK, name, role, seconds], env=e,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+        probe = run("talker", "pub", secure, "/hrc/talker", seconds="0.1")
+        text = probe.communicate(timeout=60)[0]
+        if "doesn't have the security libraries" in text:
+            # Fail closed: Enforce with a Fast DDS lacking security starts no node at all.
+            assert probe.returncode != 0 and "started" not in text
+            assert "-DSECURITY=ON" in text
+            missing = run("talker", "pub", dict(secure, ROS_SECURITY_ENCLAVE_OVERRIDE="/hrc/nobody"),
+                          seconds="0.1").communicate(timeout=60)[0]
+            assert "does not exist" in missing and "started" not in missing
+            return
+        assert probe.returncode == 0, text
+        # A Fast DDS with security: the two enclaves talk, an unsecured listener hears nothing.
+        talker = run("talker", "pub", secure, "/hrc/talker", seconds="15")
+        listener = run("listener", "sub", secure, "/hrc/listener", seconds="12")
+        outsider = run("outsider", "sub", base, seconds="12")
+        try:
+            assert "received 1" in listener.communicate(timeout=60)[0]
+            assert "received 0" in outsider.communicate(timeout=60)[0]
+        finally:
+            talker.kill()
+            talker.wait(timeout=10)
+    finally:
+        lock.release()
