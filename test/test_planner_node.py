@@ -91,3 +91,127 @@ def test_planner_rejects_an_unknown_algorithm(ros_graph):
     assert g.wait_until(lambda: not p.alive(), 30)
     assert p.popen.returncode == 1
     assert "magic" in p.output()
+
+
+def test_planner_watchdogs_and_input_checks_with_scripted_inputs(ros_graph):
+    """The planner alone, fed by the test: it brakes until /scene arrives, plans while joint
+    states, hand and belief flow, brakes (and counts a watchdog firing) when the belief or the
+    joint state stops, plans again when they are back, and counts rejected inputs."""
+    import threading
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PointStamped
+    from hrc_msgs.msg import GoalBelief, SafetyEvent, Scene, SceneObject
+
+    g = ros_graph
+    sc = load_scenario("default")
+    robot = RobotModel.for_scenario(sc)
+    status = g.collect("/planner/status", PlannerStatus, qos=reliable(500))
+    diags = g.collect("/diagnostics", DiagnosticArray, qos=reliable(50))
+    events = g.collect("/safety/events", SafetyEvent, qos=reliable(50))
+    commands = g.collect("/arm_controller/joint_trajectory", JointTrajectory, qos=reliable(500))
+    pub_js = g.publisher("/joint_states", JointState, qos=reliable(10))
+    pub_hand = g.publisher("/human/hand", PointStamped, qos=reliable(10))
+    pub_belief = g.publisher("/human/goal_belief", GoalBelief, qos=reliable(10))
+    pub_scene = g.publisher("/scene", Scene, qos=reliable(1, transient_local=True))
+    on = {"joints": True, "hand": True, "belief": True}
+    stop = threading.Event()
+    cans = [c.id for c in sc.cans]
+
+    def feed():
+        k = 0
+        while not stop.is_set():
+            now = g.node.get_clock().now().to_msg()
+            if on["joints"]:
+                js = JointState(name=list(JOINT_NAMES), position=[float(x) for x in robot.home],
+                                velocity=[0.0] * 6)
+                js.header.stamp = now
+                pub_js.publish(js)
+            if k % 2 == 0 and on["hand"]:
+                h = PointStamped()
+                h.header.stamp, h.header.frame_id = now, "world"
+                h.point.x, h.point.y, h.point.z = (float(v) for v in sc.humans[0].start)
+                pub_hand.publish(h)
+            if k % 2 == 0 and on["belief"]:
+                b = GoalBelief(human_id="human", goal_ids=cans,
+                               probabilities=[1.0 / len(cans)] * len(cans))
+                b.header.stamp, b.header.frame_id = now, "world"
+                pub_belief.publish(b)
+            k += 1
+            time.sleep(0.01)
+
+    def planner_diag():
+        for m in reversed(diags.messages):
+            for st in m.status:
+                if st.name == "hrc_planner/planner":
+                    return {kv.key: kv.value for kv in st.values}
+        return {}
+
+    def since(t):
+        return [m for m in status.messages
+                if m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec >= t]
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
+    try:
+        start_planner(g, "-p", "log_throttle_s:=0.2")
+        # no /scene yet: braking, and saying why
+        status.wait_for(lambda ms: len(ms) >= 5, timeout=40)
+        assert all(m.action == "brake" and "no scene" in m.reason for m in status.messages[-3:])
+        scene = Scene(scenario=sc.name)
+        scene.header.frame_id = "world"
+        for c in sc.cans:
+            o = SceneObject(id=c.id, radius=float(c.radius), height=float(c.height))
+            o.position.x, o.position.y, o.position.z = (float(v) for v in c.position)
+            scene.objects.append(o)
+        bad = Scene(scenario=sc.name)         # a duplicate can: rejected as a whole
+        bad.objects = [scene.objects[0], scene.objects[0]]
+        pub_scene.publish(bad)
+        diags.wait_for(lambda ms: planner_diag().get("rejected.scene.duplicate_id") == "1", timeout=10)
+        assert all(m.action == "brake" and "no scene" in m.reason for m in status.messages[-3:])
+        pub_scene.publish(scene)
+        status.wait_for(lambda ms: any(m.action != "brake" for m in ms[-3:]), timeout=20)
+
+        # the belief stops: brake within the timeout (+ a control step), a watchdog firing
+        t = time.time()
+        on["belief"] = False
+        got = status.wait_for(lambda ms: any("stale belief" in m.reason for m in since(t)), timeout=10)
+        first = next(m for m in since(t) if "stale belief" in m.reason)
+        assert first.header.stamp.sec + 1e-9 * first.header.stamp.nanosec - t < 0.5
+        assert got
+        diags.wait_for(lambda ms: int(planner_diag().get("watchdog.belief.human", 0)) >= 1, timeout=10)
+        events.wait_for(lambda ms: any(e.kind == SafetyEvent.WATCHDOG and e.agent_b == "belief.human"
+                                       for e in ms), timeout=10)
+        # back: planning again
+        t = time.time()
+        on["belief"] = True
+        status.wait_for(lambda ms: any(m.action != "brake" for m in since(t)), timeout=20)
+        # the joint state stops
+        t = time.time()
+        on["joints"] = False
+        status.wait_for(lambda ms: any("stale joint state" in m.reason for m in since(t)), timeout=10)
+        diags.wait_for(lambda ms: int(planner_diag().get("watchdog.joint_state", 0)) >= 1, timeout=10)
+        on["joints"] = True
+
+        # wrong values: counted per kind, never used
+        for p in ((math.nan, 0.0, 0.9), (40.0, 0.0, 0.9)):
+            h = PointStamped()
+            h.header.stamp, h.header.frame_id = g.node.get_clock().now().to_msg(), "world"
+            h.point.x, h.point.y, h.point.z = p
+            pub_hand.publish(h)
+        pub_belief.publish(GoalBelief(human_id="human", goal_ids=["can_0", "can_77"],
+                                      probabilities=[0.5, 0.5]))
+        js = JointState(name=list(JOINT_NAMES)[:5], position=[0.0] * 5)
+        js.header.stamp = g.node.get_clock().now().to_msg()
+        pub_js.publish(js)
+        d = diags.wait_for(lambda ms: int(planner_diag().get("rejected_total", 0)) >= 5, timeout=10)
+        d = planner_diag()
+        assert d["rejected.hand.non_finite"] == "1" and d["rejected.hand.outside_workspace"] == "1"
+        assert d["rejected.goal_belief.unknown_id"] == "1" and d["rejected.scene.duplicate_id"] == "1"
+        assert d["rejected.joint_state.joint_names"] == "1"
+        assert all(np.all(np.isfinite(np.asarray(pt.positions)))
+                   for msg in commands.messages for pt in msg.points)
+    finally:
+        stop.set()
+        feeder.join(timeout=5)

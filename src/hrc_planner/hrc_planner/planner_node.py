@@ -236,7 +236,7 @@ def main(argv=None) -> int:
             now = time.monotonic()
             if now - self._last_log.get(key, -1e9) >= (self.p["log_throttle_s"] if period is None else period):
                 self._last_log[key] = now
-                self.get_logger().warning(f"{msg} (counted: {self.counters.get(key, 0)})")
+                self.get_logger().warning(f"{msg} (counted: {self.counters[key]})" if key in self.counters else msg)
 
         def now_s(self):
             return self.get_clock().now().nanoseconds * 1e-9
