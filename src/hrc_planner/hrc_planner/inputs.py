@@ -254,14 +254,30 @@ class Watchdog:
         return edge
 
 
-def stopping_point(q, qdot, a_max, lower, upper, min_time: float = 0.02) -> tuple[np.ndarray, float]:
+def stopping_point(q, qdot, a_max, lower, upper, min_time: float = 0.02, accel=None,
+                   horizon: float = 0.0, decel_fraction: float = 0.8,
+                   v_max=None) -> tuple[np.ndarray, float]:
     """The fastest stop along the current joint-space direction: every joint decelerates
-    uniformly so all stop together after T = max_j |qdot_j| / a_max_j, at q + qdot T / 2
-    (clipped to the joint limits). Returns (q_stop, T); T >= min_time."""
+    uniformly so all stop together after T = max_j |v_j| / (decel_fraction a_max_j), at
+    q + v T / 2 (clipped to the joint limits). Returns (q_stop, T), T >= min_time.
+
+    (q, qdot) is a measurement `horizon` s old by the time the command takes effect: it is
+    first carried forward with the measured acceleration `accel` (clipped to a_max), so the
+    stop starts from where the arm will be; decel_fraction < 1 leaves the executing controller
+    room to absorb what the extrapolation missed instead of overshooting and coming back."""
     q = np.asarray(q, float)
+    a_max = np.asarray(a_max, float)
     v = np.zeros_like(q) if qdot is None else np.asarray(qdot, float)
     if not np.all(np.isfinite(v)):
         v = np.zeros_like(q)
-    t = float(np.max(np.abs(v) / np.asarray(a_max, float))) if v.size else 0.0
+    a = np.zeros_like(q) if accel is None else np.clip(np.nan_to_num(np.asarray(accel, float)),
+                                                       -a_max, a_max)
+    h = max(float(horizon), 0.0)
+    if h > 0 and np.any(v):
+        q = q + v * h + 0.5 * a * h * h
+        v = v + a * h
+        if v_max is not None:
+            v = np.clip(v, -np.asarray(v_max, float), np.asarray(v_max, float))
+    t = float(np.max(np.abs(v) / (decel_fraction * a_max))) if v.size else 0.0
     q_stop = np.clip(q + 0.5 * v * t, lower, upper)
     return q_stop, max(t, min_time)

@@ -6,8 +6,8 @@ period it turns the latest inputs into a `PlannerInput`, asks the chosen planner
 default, or a baseline) for a decision, and publishes it as a JointTrajectory on
 /arm_controller/joint_trajectory plus an hrc_msgs/PlannerStatus on /planner/status. When the
 joint state, a hand or a goal belief is stale, or no /scene has arrived, it brakes instead (its
-stopping path along the current motion); a watchdog timer checks those ages between control
-steps so a brake does not wait for the next step. Inputs with wrong values (NaN/inf, wrong
+fastest stop along the current motion by default); a watchdog timer checks those ages every
+20 ms in a thread of its own, so a brake does not wait for the decision being made. Inputs with wrong values (NaN/inf, wrong
 lengths, unknown ids, outside the joint limits or the workspace, stamps from the future or the
 past, duplicates, out of order) are dropped by hrc_planner.inputs, counted on /diagnostics
 (rejected.<input>.<reason>, watchdog.<input>) and logged, throttled.
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -144,7 +145,8 @@ def main(argv=None) -> int:
         return 0
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from builtin_interfaces.msg import Duration
@@ -184,6 +186,7 @@ def main(argv=None) -> int:
             self.human_ids = [h.id for h in self.scenario.humans]
             self.q = None
             self.qdot = None
+            self.qacc = None
             self.joint_stamp = None
             self.hands = {h: None for h in self.human_ids}
             self.hand_vel = {h: np.zeros(3) for h in self.human_ids}
@@ -204,29 +207,39 @@ def main(argv=None) -> int:
             self.rejections = inputs.Rejections(lambda m: self.get_logger().warning(m),
                                                 period=p["log_throttle_s"])
             self._last_log = {}
-            self._suspect = False     # the watchdog saw stale input once: brake if it persists
             self._braking = False     # a stale-input brake was sent and nothing moved since
-            self._tick_end = -math.inf
+            # Two threads: the control step (DESPOT, up to its time budget) in one, the inputs,
+            # the watchdog and diagnostics in the other, so inputs keep being taken and the
+            # watchdog can brake while a decision is being made. The lock orders the two
+            # threads' commands: a decision made from inputs that went stale meanwhile is
+            # dropped, never sent after the brake.
+            self._cmd_lock = threading.Lock()
+            cb_inputs = MutuallyExclusiveCallbackGroup()
+            cb_plan = MutuallyExclusiveCallbackGroup()
             self.pub_traj = self.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory", qos(10))
             self.pub_status = self.create_publisher(PlannerStatus, "/planner/status", qos(10))
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos(10))
             self.pub_events = self.create_publisher(SafetyEvent, "/safety/events", qos(100))
             self.create_subscription(JointState, "/joint_states",
-                                     self.guarded("joint_state", self.on_joints), qos(10))
+                                     self.guarded("joint_state", self.on_joints), qos(10),
+                                     callback_group=cb_inputs)
             self.create_subscription(Scene, "/scene", self.guarded("scene", self.on_scene),
-                                     qos(1, latched=True))
+                                     qos(1, latched=True), callback_group=cb_inputs)
             for h in self.human_ids:
                 self.create_subscription(PointStamped, f"/{h}/hand",
-                                         self.guarded("hand", lambda m, h=h: self.on_hand(h, m)), qos(10))
+                                         self.guarded("hand", lambda m, h=h: self.on_hand(h, m)), qos(10),
+                                         callback_group=cb_inputs)
                 self.create_subscription(GoalBelief, f"/{h}/goal_belief",
                                          self.guarded("goal_belief", lambda m, h=h: self.on_belief(h, m)),
-                                         qos(10))
+                                         qos(10), callback_group=cb_inputs)
                 if p["algorithm"] == "oracle":
                     self.create_subscription(HumanGoal, f"/{h}/true_goal",
-                                             lambda m, h=h: self.true_goal.__setitem__(h, m.goal_id), qos(10))
-            self.timer = self.create_timer(p["control_period_s"], self.tick)
-            self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
-            self.watchdog_timer = self.create_timer(max(p["watchdog_period_s"], 0.005), self.on_watchdog)
+                                             lambda m, h=h: self.true_goal.__setitem__(h, m.goal_id), qos(10),
+                                             callback_group=cb_inputs)
+            self.timer = self.create_timer(p["control_period_s"], self.tick, callback_group=cb_plan)
+            self.diag_timer = self.create_timer(1.0, self.publish_diagnostics, callback_group=cb_inputs)
+            self.watchdog_timer = self.create_timer(max(p["watchdog_period_s"], 0.005), self.on_watchdog,
+                                                    callback_group=cb_inputs)
             self.get_logger().info(
                 f"planner: {p['algorithm']}, {len(self.roadmap.nodes)} roadmap nodes, "
                 f"{len(self.goal_ids)} cans, humans {self.human_ids}, period {p['control_period_s']} s")
@@ -254,8 +267,14 @@ def main(argv=None) -> int:
             if res.reason is not None:
                 self.rejections.reject("joint_state", res.reason, res.detail)
                 return
+            t = self.stamp_s(msg.header.stamp)
+            if res.qdot is not None and self.qdot is not None and self.joint_stamp is not None \
+                    and 0.0 < t - self.joint_stamp < 0.1:
+                self.qacc = (res.qdot - self.qdot) / (t - self.joint_stamp)
+            else:
+                self.qacc = None
             self.q, self.qdot = res.q, res.qdot
-            self.joint_stamp = self.stamp_s(msg.header.stamp)
+            self.joint_stamp = t
             self.dogs["joint_state"].feed(time.monotonic())
 
         def on_hand(self, h, msg):
@@ -324,16 +343,13 @@ def main(argv=None) -> int:
             return "; ".join(parts)
 
         def on_watchdog(self):
-            """Between control steps: brake at once when an input is stale. Right after a
-            control step the executor runs this before the messages that arrived during the
-            step are taken, so a stale reading then only counts when the next check agrees."""
-            now = time.monotonic()
-            reason = self.stale_reason(now)
-            just_after_step = now - self._tick_end < 0.5 * self.p["watchdog_period_s"] + 0.005
-            if reason and not self._braking and (self._suspect or not just_after_step):
-                self.counters["watchdog_brakes"] += 1
-                self.brake(reason)
-            self._suspect = bool(reason)
+            """Every watchdog_period_s, also while a decision is being made: brake at once
+            when an input is stale."""
+            with self._cmd_lock:
+                reason = self.stale_reason(time.monotonic())
+                if reason and not self._braking:
+                    self.counters["watchdog_brakes"] += 1
+                    self.brake(reason)
 
         def brake(self, reason):
             """The stopping path along the current motion, sent once per stale spell: sending
@@ -344,12 +360,13 @@ def main(argv=None) -> int:
                 self.counters["stale_brakes"] += 1
                 self.warn("stale_brakes", f"braking: {reason}")
                 if self.p["watchdog_stop"] == "fastest":
-                    # where the arm is now: the joint state is a few ms old
-                    lag = min(max(self.now_s() - (self.joint_stamp or 0.0), 0.0), 0.05)
-                    q = self.q if self.qdot is None else self.q + self.qdot * lag
+                    # from where the arm will be when the world takes the command: the joint
+                    # state is a few ms old, delivery takes a few more
+                    lag = min(max(self.now_s() - (self.joint_stamp or 0.0), 0.0), 0.05) + 0.01
                     q_stop, t_stop = inputs.stopping_point(
-                        q, self.qdot, self.robot.acceleration_limits, self.robot.joint_lower,
-                        self.robot.joint_upper)
+                        self.q, self.qdot, self.robot.acceleration_limits, self.robot.joint_lower,
+                        self.robot.joint_upper, accel=self.qacc, horizon=lag,
+                        v_max=self.robot.velocity_limits)
                     self.command([q_stop], [t_stop])
                 else:
                     hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)
@@ -379,13 +396,12 @@ def main(argv=None) -> int:
             except Exception as err:  # noqa: BLE001 - never die on odd input: count, log, brake
                 self.rejections.reject("internal", type(err).__name__,
                                        f"control step failed: {err}; braking")
-                self._braking = False
-                try:
-                    self.brake(f"internal error {type(err).__name__}")
-                except Exception:  # noqa: BLE001
-                    pass
-            finally:
-                self._tick_end = time.monotonic()
+                with self._cmd_lock:
+                    self._braking = False
+                    try:
+                        self.brake(f"internal error {type(err).__name__}")
+                    except Exception:  # noqa: BLE001
+                        pass
 
         def guarded(self, source, fn):
             """A subscription callback that counts and logs an unexpected error, never dies."""
@@ -397,10 +413,11 @@ def main(argv=None) -> int:
             return cb
 
         def _tick(self):
-            reason = self.stale_reason(time.monotonic())
-            if reason:
-                self.brake(reason)
-                return
+            with self._cmd_lock:
+                reason = self.stale_reason(time.monotonic())
+                if reason:
+                    self.brake(reason)
+                    return
             remaining = np.array([g in self.remaining for g in self.goal_ids])
             probs = [self.beliefs[h] if self.beliefs[h] is not None else remaining.astype(float)
                      for h in self.human_ids]
@@ -412,8 +429,13 @@ def main(argv=None) -> int:
             self.counters["decisions"] += 1
             if dec.kind == "brake":
                 self.counters["brakes"] += 1
-            self.command(dec.waypoints, dec.times)
-            self._braking = False
+            with self._cmd_lock:
+                reason = self.stale_reason(time.monotonic())
+                if reason:      # an input went stale while deciding: the decision is void
+                    self.brake(reason)
+                    return
+                self.command(dec.waypoints, dec.times)
+                self._braking = False
             target = self.goal_ids[dec.target] if dec.target >= 0 else ""
             self.status(dec.kind, target, -1, dec.planning_time_s, dec.stats, dec.stats.get("reason", ""))
 
@@ -473,7 +495,9 @@ def main(argv=None) -> int:
     code = 0
     try:
         node = PlannerNode()
-        rclpy.spin(node)
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as err:  # noqa: BLE001 - a startup error is a clear exit 1
