@@ -361,8 +361,11 @@ def main(argv=None) -> int:
                 self.warn("stale_brakes", f"braking: {reason}")
                 if self.p["watchdog_stop"] == "fastest":
                     # from where the arm will be when the world takes the command: the joint
-                    # state is a few ms old, delivery takes a few more
-                    lag = min(max(self.now_s() - (self.joint_stamp or 0.0), 0.0), 0.05) + 0.01
+                    # state is a few ms old, delivery takes a few more. An older joint state
+                    # means the world is late (its simulated time lags the wall clock) and the
+                    # arm is about where it said: no extrapolation then.
+                    age = self.now_s() - (self.joint_stamp or 0.0)
+                    lag = 0.01 + (age if 0.0 <= age <= 0.025 else 0.0)
                     q_stop, t_stop = inputs.stopping_point(
                         self.q, self.qdot, self.robot.acceleration_limits, self.robot.joint_lower,
                         self.robot.joint_upper, accel=self.qacc, horizon=lag,
