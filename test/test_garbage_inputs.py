@@ -242,7 +242,7 @@ def test_garbage_on_every_input_for_10_s(ros_graph):
     from harness import reliable
     from hrc_prm.robot import RobotModel
     from hrc_prm.scenario import load_scenario
-    from test_fault_injection import argv, start_stack
+    from test_fault_injection import start_stack
 
     g = ros_graph
     robot = RobotModel.for_scenario(load_scenario("default"))
@@ -250,7 +250,6 @@ def test_garbage_on_every_input_for_10_s(ros_graph):
     events = g.collect("/safety/events", SafetyEvent, qos=reliable(200))
     diags = g.collect("/diagnostics", DiagnosticArray, qos=reliable(200))
     procs = start_stack(g)
-    del argv
     joints.wait_for(count=10, timeout=30)
     garbage = g.start("garbage", [sys.executable, __file__, "--seconds", "10", "--rate", "60",
                                   "--seed", "3"])

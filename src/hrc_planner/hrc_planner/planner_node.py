@@ -27,6 +27,7 @@ import yaml
 
 NODE = "planner"
 PACKAGE = "hrc_planner"
+FRESH_JOINT_STATE_S = 0.05   # a watchdog stop is computed only from a joint state this recent
 
 # name: (type, description); defaults in config/planner.yaml
 PARAMS = {
@@ -203,11 +204,13 @@ def main(argv=None) -> int:
             for h in self.human_ids:
                 self.dogs[f"hand.{h}"] = inputs.Watchdog(f"hand.{h}", p["hand_timeout_s"])
                 self.dogs[f"belief.{h}"] = inputs.Watchdog(f"belief.{h}", p["belief_timeout_s"])
-            self.counters = {"decisions": 0, "brakes": 0, "stale_brakes": 0, "watchdog_brakes": 0}
+            self.counters = {"decisions": 0, "brakes": 0, "stale_brakes": 0, "watchdog_brakes": 0,
+                             "deferred_brakes": 0}
             self.rejections = inputs.Rejections(lambda m: self.get_logger().warning(m),
                                                 period=p["log_throttle_s"])
             self._last_log = {}
             self._braking = False     # a stale-input brake was sent and nothing moved since
+            self._brake_pending = ""  # a brake waiting for a joint state fresh enough to stop from
             # Two threads: the control step (DESPOT, up to its time budget) in one, the inputs,
             # the watchdog and diagnostics in the other, so inputs keep being taken and the
             # watchdog can brake while a decision is being made. The lock orders the two
@@ -276,6 +279,13 @@ def main(argv=None) -> int:
             self.q, self.qdot = res.q, res.qdot
             self.joint_stamp = t
             self.dogs["joint_state"].feed(time.monotonic())
+            if self._brake_pending and not self._braking:
+                with self._cmd_lock:
+                    reason = self.stale_reason(time.monotonic())
+                    if reason:
+                        self.brake(reason)
+                    else:
+                        self._brake_pending = ""
 
         def on_hand(self, h, msg):
             pt = np.array([msg.point.x, msg.point.y, msg.point.z])
@@ -347,7 +357,7 @@ def main(argv=None) -> int:
             when an input is stale."""
             with self._cmd_lock:
                 reason = self.stale_reason(time.monotonic())
-                if reason and not self._braking:
+                if reason and not self._braking and not self._brake_pending:
                     self.counters["watchdog_brakes"] += 1
                     self.brake(reason)
 
@@ -356,7 +366,18 @@ def main(argv=None) -> int:
             it again each step from a slightly old joint state would pull the stopping arm
             back and forth. Nothing is sent before the first joint state."""
             remaining = np.array([g in self.remaining for g in self.goal_ids])
-            if self.q is not None and not self._braking:
+            if self.q is not None and not self._braking \
+                    and self.now_s() - (self.joint_stamp or 0.0) > FRESH_JOINT_STATE_S:
+                # The last joint state is too old to stop from (this process or the world
+                # stalled): a stop computed from it could send the arm back to where it was.
+                # Brake from the next joint state instead (on_joints).
+                if not self._brake_pending:
+                    self.counters["deferred_brakes"] += 1
+                    self.warn("deferred_brakes", f"braking on the next joint state ({reason}): "
+                                                 f"the last one is too old to stop from")
+                self._brake_pending = reason
+            elif self.q is not None and not self._braking:
+                self._brake_pending = ""
                 self.counters["stale_brakes"] += 1
                 self.warn("stale_brakes", f"braking: {reason}")
                 if self.p["watchdog_stop"] == "fastest":
@@ -439,6 +460,7 @@ def main(argv=None) -> int:
                     return
                 self.command(dec.waypoints, dec.times)
                 self._braking = False
+                self._brake_pending = ""
             target = self.goal_ids[dec.target] if dec.target >= 0 else ""
             self.status(dec.kind, target, -1, dec.planning_time_s, dec.stats, dec.stats.get("reason", ""))
 
