@@ -27,7 +27,9 @@ import yaml
 
 NODE = "planner"
 PACKAGE = "hrc_planner"
-FRESH_JOINT_STATE_S = 0.05   # a watchdog stop is computed only from a joint state this recent
+FRESH_JOINT_STATE_S = 0.12   # a watchdog stop is computed only from a joint state this recent
+STOP_LATENCY_S = 0.02        # from sending a stop to the world executing it (assumed)
+STOP_DECEL_FRACTION = 0.75   # of the acceleration limit, planned for a watchdog stop
 
 # name: (type, description); defaults in config/planner.yaml
 PARAMS = {
@@ -187,7 +189,6 @@ def main(argv=None) -> int:
             self.human_ids = [h.id for h in self.scenario.humans]
             self.q = None
             self.qdot = None
-            self.qacc = None
             self.joint_stamp = None
             self.hands = {h: None for h in self.human_ids}
             self.hand_vel = {h: np.zeros(3) for h in self.human_ids}
@@ -271,11 +272,6 @@ def main(argv=None) -> int:
                 self.rejections.reject("joint_state", res.reason, res.detail)
                 return
             t = self.stamp_s(msg.header.stamp)
-            if res.qdot is not None and self.qdot is not None and self.joint_stamp is not None \
-                    and 0.0 < t - self.joint_stamp < 0.1:
-                self.qacc = (res.qdot - self.qdot) / (t - self.joint_stamp)
-            else:
-                self.qacc = None
             self.q, self.qdot = res.q, res.qdot
             self.joint_stamp = t
             self.dogs["joint_state"].feed(time.monotonic())
@@ -382,15 +378,17 @@ def main(argv=None) -> int:
                 self.warn("stale_brakes", f"braking: {reason}")
                 if self.p["watchdog_stop"] == "fastest":
                     # from where the arm will be when the world takes the command: the joint
-                    # state is a few ms old, delivery takes a few more. An older joint state
-                    # means the world is late (its simulated time lags the wall clock) and the
-                    # arm is about where it said: no extrapolation then.
+                    # state is up to FRESH_JOINT_STATE_S old, delivery and the world's next
+                    # step take a few ms more (carried forward at the measured speed: an
+                    # acceleration measured from two joint states is too noisy to extrapolate
+                    # with). The planned deceleration (STOP_DECEL_FRACTION of the limit) leaves
+                    # the world room for what this misses, so the arm does not overshoot the
+                    # stop and come back.
                     age = self.now_s() - (self.joint_stamp or 0.0)
-                    lag = 0.01 + (age if 0.0 <= age <= 0.025 else 0.0)
+                    lag = STOP_LATENCY_S + min(max(age, 0.0), FRESH_JOINT_STATE_S)
                     q_stop, t_stop = inputs.stopping_point(
                         self.q, self.qdot, self.robot.acceleration_limits, self.robot.joint_lower,
-                        self.robot.joint_upper, accel=self.qacc, horizon=lag,
-                        v_max=self.robot.velocity_limits)
+                        self.robot.joint_upper, horizon=lag, decel_fraction=STOP_DECEL_FRACTION)
                     self.command([q_stop], [t_stop])
                 else:
                     hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)
