@@ -518,6 +518,9 @@ def main(argv=None) -> int:
     code = 0
     try:
         node = PlannerNode()
+        # The input thread must not wait the default 5 ms for the GIL behind DESPOT at every
+        # message (200 a second): it would fall behind and the watchdog would see old data.
+        sys.setswitchinterval(0.001)
         executor = MultiThreadedExecutor(num_threads=2)
         executor.add_node(node)
         executor.spin()
