@@ -55,7 +55,7 @@ PARAMS = {
     "joint_timeout_s": (float, "brake when no valid joint state arrived for this long, s"),
     "belief_timeout_s": (float, "brake when no valid goal belief arrived for this long, s (0: off)"),
     "watchdog_period_s": (float, "period of the input-age watchdog between control steps, s"),
-    "watchdog_stop": (str, "brake on stale input: fastest (every joint at its acceleration limit, "
+    "watchdog_stop": (str, "brake on stale input: fastest (all joints together at 0.75 of their acceleration limits, "
                            "along the current motion) | path (the planner's stopping path)"),
     "max_stamp_age_s": (float, "inputs stamped longer ago than this are dropped, s"),
     "max_stamp_future_s": (float, "inputs stamped further ahead than this are dropped, s"),
