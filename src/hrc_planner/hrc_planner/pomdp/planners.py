@@ -229,7 +229,7 @@ class DespotPlanner(Planner):
                  time_budget: float | None = 0.07, max_trials: int | None = None,
                  num_particles: int = 500, seed: int = 0, oracle: bool = False,
                  shield: bool = True, retreat: bool = False,
-                 model_shield: bool = True, **kw):
+                 model_shield: bool = True, common_random_numbers: bool = False, **kw):
         super().__init__(model, indptr, indices, **kw)
         self.shield = shield
         self.retreat = retreat
@@ -243,6 +243,11 @@ class DespotPlanner(Planner):
         self.max_trials = max_trials
         self.num_particles = num_particles
         self.rng = np.random.default_rng(seed)
+        self.seed = seed
+        # Common random numbers: every decision draws its particles and scenarios from the
+        # same stream, so consecutive searches compare actions under the same sampled futures
+        # and do not flip between targets on sampling noise alone.
+        self.common_random_numbers = common_random_numbers
 
     def decide(self, inp: PlannerInput) -> Decision:
         t0 = time.perf_counter()
@@ -258,8 +263,9 @@ class DespotPlanner(Planner):
                 if g is not None and 0 <= g < m.n_cans and inp.remaining[g]:
                     p[g] = 1.0
                 probs.append(p)
-        uvs, particles = self.particles(inp, self.num_particles, self.rng, probs)
-        res = self.solver.search(particles, self.rng, time_budget=self.time_budget,
+        rng = np.random.default_rng(self.seed) if self.common_random_numbers else self.rng
+        uvs, particles = self.particles(inp, self.num_particles, rng, probs)
+        res = self.solver.search(particles, rng, time_budget=self.time_budget,
                                  max_trials=self.max_trials, start_time=t0)
         st = res.stats
         action = res.action
