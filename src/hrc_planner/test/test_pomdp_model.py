@@ -223,3 +223,20 @@ def test_the_shield_lets_a_move_away_from_the_hand_through():
     assert np.all(x1[:, m.layout.U] > 5)
     assert np.all(m.min_hand_distance(x1) > before)
     assert np.all(m.shield_filter(x, np.full(len(x), 1)) == 1)
+
+
+def test_a_race_the_arm_loses_delays_the_rest_of_its_plan_in_the_leaf_value():
+    m = model()
+    # The hand is at can 0 already (the arm at node 0 loses it), can 1 stays for the arm.
+    x = particles(m, n=2, node=0, hand=(0.8, 0.0, 0.93), goal=0)
+    m.lost_race_waits = False
+    quick = m.race_value(x)
+    m.lost_race_waits = True
+    waiting = m.race_value(x)
+    assert np.all(waiting < quick)
+    # A race the arm wins is not affected.
+    far = particles(m, n=2, node=3, hand=(5.0, 5.0, 0.9), goal=0)
+    m.lost_race_waits = False
+    a = m.race_value(far)
+    m.lost_race_waits = True
+    assert np.allclose(m.race_value(far), a)

@@ -211,12 +211,14 @@ class HrcModel:
 
     def __init__(self, roadmap: RoadmapArrays, human_starts, human_dropoffs,
                  params: ModelParams | None = None, max_hops: int = 8,
-                 leaf_value: str = "race", shield: bool = False):
+                 leaf_value: str = "race", shield: bool = False,
+                 lost_race_waits: bool = True):
         self.rm = roadmap
         # With shield=True the model's arm obeys the same reactive shield the planner applies
         # to its decisions (see shield_blocks), so the search plans with the dynamics that are
         # executed instead of races the shield would stop.
         self.shield = shield
+        self.lost_race_waits = lost_race_waits
         self.last_blocked = np.zeros(0, dtype=bool)
         self.p = params or ModelParams()
         self.discount = self.p.discount
@@ -612,6 +614,11 @@ class HrcModel:
         remaining = self.remaining(states).copy()
         steps = np.where(remaining, self.arrival_steps(states), np.inf)
         human_eta = np.full((k, self.n_cans), np.inf)
+        # A race the arm loses leaves it next to the hand, which the shield does not let it
+        # move near: it goes on only when the hand has lingered and carried its can D_far away.
+        human_free = np.zeros((k, self.n_cans))
+        hold_steps = (np.ceil(self.p.human.linger / self.p.dt) + np.ceil(self.p.d_far / (self.p.human.speed * self.p.dt))
+                      if self.lost_race_waits else 0.0)
         speed_steps = self.p.human.speed * self.p.dt
         for h in range(self.n_humans):
             L = self.layout
@@ -621,6 +628,7 @@ class HrcModel:
             d = np.linalg.norm(self.rm.goal_points[gi] - states[:, L.hand(h)], axis=1)
             eta = np.where(reaching, np.ceil(np.maximum(d - self.p.d_g, 0.0) / speed_steps), np.inf)
             human_eta[rows, gi] = np.minimum(human_eta[rows, gi], eta)
+            human_free[rows, gi] = np.maximum(human_free[rows, gi], np.where(reaching, eta + hold_steps, 0.0))
         value = np.zeros(k)
         clock = np.zeros(k)
         for _ in range(min(cans_ahead, self.n_cans)):
@@ -631,6 +639,7 @@ class HrcModel:
                 break
             gets = ok & (t < human_eta[rows, nxt])
             value += np.where(gets, self.p.rewards.goal * g ** np.maximum(t - 1, 0), 0.0)
+            t = np.where(ok & ~gets, np.maximum(t, human_free[rows, nxt]), t)
             clock = np.where(ok, t, clock)
             remaining[rows[ok], nxt[ok]] = False
             steps = np.where(remaining & ok[:, None],
