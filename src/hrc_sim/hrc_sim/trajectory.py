@@ -101,6 +101,9 @@ class Tracker:
         self._pos = self.q[None, :].copy()
         self._t = 0.0
         self.active = False
+        # Time scaling (the safety layer's speed scale): the reference clock runs at `scale`
+        # and the speed limits shrink by it, so the commanded path is kept, only slower.
+        self.scale = 1.0
 
     def start(self, traj: Trajectory) -> None:
         """Replace the current motion; starts at the current state (times from now)."""
@@ -128,15 +131,36 @@ class Tracker:
             return self._pos[-1].copy()
         return np.array([np.interp(t, self._times, self._pos[:, j]) for j in range(self.q.size)])
 
+    def nominal_velocity(self) -> np.ndarray:
+        """The commanded joint velocity at scale 1 (the reference's slope now, within the
+        speed limits); where the arm moves faster than that (catching up, braking) its own
+        velocity divided by the scale. Zero when nothing is commanded and the arm rests."""
+        if not self.active:
+            return np.zeros_like(self.q)
+        t, times = self._t, self._times
+        if len(times) >= 2 and t < times[-1]:
+            k = min(int(np.searchsorted(times, t, side="right")) - 1, len(times) - 2)
+            k = max(k, 0)
+            slope = (self._pos[k + 1] - self._pos[k]) / (times[k + 1] - times[k])
+        else:
+            slope = np.zeros_like(self.q)
+        own = self.v / max(self.scale, 0.05)
+        vn = np.where(np.abs(own) > np.abs(slope), own, slope)
+        # the arm still has to travel to the end (late: a command faster than the limits)
+        rest = np.where(np.abs(vn) > 0, vn, np.sign(self._pos[-1] - self.q) * self.v_max
+                        * (np.abs(self._pos[-1] - self.q) > 1e-9))
+        return np.clip(rest, -self.v_max, self.v_max)
+
     def step(self) -> None:
         if not self.active:  # arrived: hold exactly still
             self.v[:] = 0.0
             return
         dt, a = self.dt, self.a_max
-        self._t += dt
+        self._t += dt if self.scale == 1.0 else dt * self.scale
         q_ref = self.reference(self._t)
         q_end = self._pos[-1]
-        v_des = np.clip((q_ref - self.q) / dt, -self.v_max, self.v_max)
+        v_lim = self.v_max if self.scale == 1.0 else self.v_max * self.scale
+        v_des = np.clip((q_ref - self.q) / dt, -v_lim, v_lim)
         # Braking cap toward the final point (discrete constant-deceleration profile).
         e_end = q_end - self.q
         v_cap = -0.5 * a * dt + np.sqrt((0.5 * a * dt) ** 2 + 2.0 * a * np.abs(e_end))

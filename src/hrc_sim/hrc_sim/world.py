@@ -10,6 +10,14 @@ and acceleration limits (hrc_sim.trajectory), hands are placed where the human s
 `step()` advances a fixed dt, credits grasps (robot TCP or a hand within D_g of a can's
 grasp point) and reports safety events: arm-hand contact, a moving arm within D_hum of a
 hand, and arm contact with the table or a can other than the one it is grasping.
+
+Two safety functions act where the trajectory is executed, independent of any planner
+(docs/SAFETY.md): speed and separation monitoring (hrc_sim.safety: the tracked trajectory is
+time-scaled down to a protective stop when a hand is closer than the protective separation
+distance, and resumes when it is clear again) and a dead-man watchdog (no accepted command
+for `command_timeout_s` while the arm moves: it stops within its acceleration limits). Each
+intervention is a safety event; the separation-violation and contact counts (the metrics)
+are computed as before, from the arm's actual motion.
 """
 from __future__ import annotations
 
@@ -22,6 +30,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from hrc_sim.safety import SafetyMonitor, SafetyParams
 from hrc_sim.trajectory import Tracker, Trajectory, TrajectoryError, validate
 
 # Event kinds, numerically equal to hrc_msgs/SafetyEvent's constants.
@@ -75,6 +84,13 @@ class WorldParams:
     # sweeping over a can on its way to another one does not pick it up.
     hand_grasp_dwell: float = 0.1    # s
     hand_grasp_still: float = 0.02   # m: largest hand motion during the dwell
+    # Speed and separation monitoring (hrc_sim.safety); SafetyParams(enabled=False) = off.
+    safety: SafetyParams = SafetyParams()
+    # Dead-man: no accepted command for this long while the arm moves -> stop (0 = off).
+    command_timeout_s: float = 0.2
+    # REJECTED_INPUT events: a burst of this many, then this many per second (all counted).
+    rejected_event_burst: int = 20
+    rejected_event_rate: float = 10.0
 
 
 class World:
@@ -124,6 +140,15 @@ class World:
         self._synced_q: np.ndarray | None = None
         self._tcp_cache: np.ndarray | None = None
         self._scene_changed = True   # pybullet contacts need a fresh query
+        # safety functions
+        self.safety = SafetyMonitor(self.robot, self.hand_radius, self.params.safety)
+        self._hand_time: dict[str, float | None] = {h: None for h in self.hands}
+        self.hand_velocities = {h: np.zeros(3) for h in self.hands}
+        self._last_command: float | None = None
+        self.watchdog_tripped = False
+        self._reject_tokens = float(self.params.rejected_event_burst)
+        self._reject_clock = 0.0
+        self._reject_suppressed = 0
         with _quiet_stdout():  # pybullet prints its build time and URDF warnings on stdout
             self._build_bullet()
 
@@ -221,6 +246,17 @@ class World:
                 self._tracker.hold()
             raise
         self._tracker.start(traj)
+        self._last_command = self.elapsed
+        if self.hands and self.safety.params.enabled:  # judge the new motion before it starts
+            ids = list(self.hands)
+            vn = self._tracker.nominal_velocity()
+            q = self._tracker.q
+            self._monitor(q, vn, np.array([self.hands[h] for h in ids]), ids,
+                          self.safety.geometry(q, vn))
+        if self.watchdog_tripped:
+            self.watchdog_tripped = False
+            self._record(SafetyEvent(self.elapsed, RESUME, "arm", "watchdog", float("nan"),
+                                     "commands arrive again after the dead-man stop"))
         return traj
 
     def hold(self) -> None:
@@ -236,6 +272,11 @@ class World:
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             self.reject("hand", "point", f"{human_id}: not 3 finite numbers")
             raise ValueError(f"hand {human_id!r}: position must be 3 finite numbers, got {position!r}")
+        t_prev = self._hand_time[human_id]
+        if t_prev is not None and self.elapsed > t_prev:
+            self.hand_velocities[human_id] = (p - self.hands[human_id]) / (self.elapsed - t_prev)
+        if t_prev is None or self.elapsed > t_prev:
+            self._hand_time[human_id] = self.elapsed
         self.hands[human_id] = p.copy()
         self._pb.resetBasePositionAndOrientation(self._hand_bodies[human_id], p.tolist(),
                                                  [0, 0, 0, 1], physicsClientId=self._cid)
@@ -244,9 +285,21 @@ class World:
         """Count a rejected input (also used by nodes for inputs the core never sees)."""
         key = f"{source}.{field}"
         self.rejected[key] = self.rejected.get(key, 0) + 1
+        # events are throttled by a token bucket (sim time); every rejection is counted
+        p = self.params
+        self._reject_tokens = min(float(p.rejected_event_burst), self._reject_tokens + (
+            self.elapsed - self._reject_clock) * p.rejected_event_rate)
+        self._reject_clock = self.elapsed
+        more = f" (+{self._reject_suppressed} similar events suppressed)" \
+            if self._reject_suppressed else ""
         ev = SafetyEvent(self.elapsed, REJECTED_INPUT, f"input:{source}", "", float("nan"),
-                         f"{key}: {detail}")
-        self._record(ev)
+                         f"{key}: {detail}{more}")
+        if self._reject_tokens >= 1.0:
+            self._reject_tokens -= 1.0
+            self._reject_suppressed = 0
+            self._record(ev)
+        else:
+            self._reject_suppressed += 1
         return ev
 
     # -- stepping --------------------------------------------------------------------------
@@ -254,8 +307,10 @@ class World:
         """Advance one dt: move the arm, credit grasps, detect safety events."""
         result = StepResult()
         pending = len(self.events)
+        t_next = (self.steps + 1) * self.dt
+        self._watchdog(t_next)
         self._tracker.step()
-        self.elapsed = (self.steps + 1) * self.dt
+        self.elapsed = t_next
         self.steps += 1
         if self._sync_arm():
             self._scene_changed = True
@@ -280,7 +335,7 @@ class World:
         if self._remaining == [] and self.completion_time is None:
             self.completion_time = self.elapsed
         moving = self.moving
-        self._check_hands(q, moving)
+        self._check_hands(q, moving)  # also sets the speed scale for the next step
         if self._scene_changed:  # an arm at rest among unchanged cans has the same contacts
             self._check_contacts(tcp)
             self._scene_changed = False
@@ -293,6 +348,35 @@ class World:
         while self._tracker.active and self.elapsed < t_end:
             self.step()
         self.step()
+
+    def _watchdog(self, now: float) -> None:
+        """Dead-man: stop (within the acceleration limits) when commands stop coming."""
+        timeout = self.params.command_timeout_s
+        if timeout <= 0 or self._last_command is None or self.watchdog_tripped:
+            return
+        if now - self._last_command >= timeout - 1e-9 and (self._tracker.active or self.moving):
+            self.watchdog_tripped = True
+            self._tracker.hold()
+            self._record(SafetyEvent(now, WATCHDOG, "arm", "watchdog", float("nan"),
+                                     f"no command for {now - self._last_command:.3f} s "
+                                     f"(timeout {timeout:.3f} s): stopping"))
+
+    def _monitor(self, q, vn, centers, ids, geo) -> None:
+        """Speed and separation monitoring: the tracker's time scale for the next step."""
+        tr, now = self._tracker, self.elapsed
+        ages = [0.0 if self._hand_time[h] is None else max(now - self._hand_time[h], 0.0)
+                for h in ids]
+        dec = self.safety.update(q, tr.v, vn, centers, ids, self.dt,
+                                 hand_velocities=np.array([self.hand_velocities[h] for h in ids]),
+                                 hand_ages=ages, geometry=geo)
+        tr.scale = dec.scale
+        if dec.transition is not None:
+            kind = {"speed_reduction": SPEED_REDUCTION, "protective_stop": PROTECTIVE_STOP,
+                    "resume": RESUME}[dec.transition]
+            self._record(SafetyEvent(
+                now, kind, "arm", dec.agent, dec.separation,
+                f"separation {dec.separation:.3f} m, S_p {dec.required:.3f} m at speed scale "
+                f"{dec.scale:.2f}, target {dec.target:.2f}"))
 
     def _hand_settled(self, hid: str, g: np.ndarray) -> bool:
         """The hand stayed within D_g of g, nearly still, for the whole dwell window."""
@@ -315,7 +399,18 @@ class World:
             return
         ids = list(self.hands)
         centers = np.array([self.hands[h] for h in ids])
-        d = _per_sphere_distance(self.robot, q, centers, self.hand_radius)
+        geo = None
+        vn = self._tracker.nominal_velocity()
+        monitor = self.safety.params.enabled and (np.any(vn) or moving)
+        if monitor:  # one forward-kinematics call serves the metric and the monitor
+            geo = self.safety.geometry(q, vn)
+            from hrc_prm.geometry import segment_point_distance
+            dl = segment_point_distance(geo[0][None], geo[1][None], centers[:, None, :]) \
+                - self.safety.radii[None, :]
+            d = dl.min(axis=1) - self.hand_radius
+        else:
+            d = _per_sphere_distance(self.robot, q, centers, self.hand_radius)
+        self._monitor(q, vn, centers, ids, geo)
         self.separation = float(d.min())
         self.min_separation = min(self.min_separation, self.separation)
         for hid, dist in zip(ids, d):
@@ -420,7 +515,11 @@ class World:
             "safety_events": {
                 "contacts": self.counts["contact"],
                 "separation_violations": self.counts["separation_violation"],
-                "rejected_inputs": self.counts["rejected_input"],
+                "rejected_inputs": sum(self.rejected.values()),
+                "speed_reductions": self.counts["speed_reduction"],
+                "protective_stops": self.counts["protective_stop"],
+                "resumes": self.counts["resume"],
+                "watchdog": self.counts["watchdog"],
                 "total": len(self.events),
             },
             "rejected_inputs": dict(self.rejected),

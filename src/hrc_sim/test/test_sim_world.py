@@ -9,6 +9,7 @@ from hrc_prm.scenario import can_grasp_point, load_scenario
 from hrc_sim.episode import run_episode
 from hrc_sim.human import HumanParams
 from hrc_sim.trajectory import TrajectoryError
+from hrc_sim.safety import SafetyParams
 from hrc_sim.world import CONTACT, REJECTED_INPUT, SEPARATION_VIOLATION, World, WorldParams
 
 FAST = HumanParams(speed=1.5, noise=0.01, linger=0.2, drop_pause=0.05)
@@ -21,7 +22,9 @@ def scenario():
 
 @pytest.fixture
 def world(scenario):
-    w = World(scenario)
+    # scripted single trajectories (no command stream): the dead-man is off here; the
+    # safety functions have their own tests (test_sim_safety.py)
+    w = World(scenario, params=WorldParams(command_timeout_s=0.0))
     yield w
     w.close()
 
@@ -170,7 +173,10 @@ def test_robot_grasp_credits_the_robot_and_removes_the_can(scenario, world):
     assert world.cans_by_agent()["robot"] == 1
 
 
-def test_motion_into_the_hand_is_a_separation_violation_then_a_contact(world):
+def test_motion_into_the_hand_is_a_separation_violation_then_a_contact(scenario):
+    # the metrics without the safety layer (with it, this motion stops before the hand)
+    world = World(scenario, params=WorldParams(command_timeout_s=0.0,
+                                               safety=SafetyParams(enabled=False)))
     q_goal = world.home + np.array([0.0, 0.6, -0.6, 0.0, 0.0, 0.0])
     # put the hand on the TCP's path: where the TCP will be at the end of the motion
     world.set_hand("human", RobotModel.for_scenario(world.scenario).fk_ee(q_goal))
