@@ -39,6 +39,16 @@ class EpisodeConfig:
     human_speed: float = 0.5
     human_noise: float = 0.01
     erratic_switch_prob: float = 0.0
+    human_motion: str = "straight"   # or "minjerk": curved reaches, bell-shaped speed
+    human_curvature: float = 0.25    # minjerk: lateral bow, fraction of the reach length
+    hesitate_prob: float = 0.0       # minjerk: per reach, stop and double back part-way
+    # The planner's model of the hand speed (None: the true human_speed)
+    planner_human_speed: float | None = None
+    # Safety functions of the world (hrc_sim.safety, docs/SAFETY.md)
+    safety: bool = True              # speed and separation monitoring in the world
+    safety_human_speed: float = 2.0  # K, m/s
+    safety_reaction_time: float = 0.1  # T_r, s
+    command_timeout_s: float = 0.2   # dead-man (0 = off)
 
 
 @dataclass
@@ -57,6 +67,11 @@ class EpisodeResult:
     decision_times_s: list = field(default_factory=list)
     events: list = field(default_factory=list)
     wall_time_s: float = 0.0
+    # hand contacts while the arm stood still (the hand ran into it: stopping cannot help)
+    contacts_arm_standing: int = 0
+    protective_stops: int = 0
+    speed_reductions: int = 0
+    watchdog: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -106,7 +121,8 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     from hrc_prm.scenario import can_grasp_point
     from hrc_sim.episode import step as sim_step
     from hrc_sim.human import HumanParams, humans_for_scenario
-    from hrc_sim.world import World
+    from hrc_sim.safety import SafetyParams
+    from hrc_sim.world import World, WorldParams
 
     wall0 = time.perf_counter()
     setup = get_setup(cfg)
@@ -118,7 +134,8 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     mp = model_params_for(sc, cfg.control_dt)
     mp = replace(mp, d_hum=mp.d_hum + cfg.d_hum_margin,
                  rewards=replace(mp.rewards, human=cfg.r_hum),
-                 human=HumanMotion(speed=cfg.human_speed, noise=cfg.human_noise))
+                 human=HumanMotion(speed=cfg.human_speed if cfg.planner_human_speed is None
+                                   else cfg.planner_human_speed, noise=cfg.human_noise))
     model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp)
     planner = make_planner(
         cfg.algorithm, model, rm,
@@ -126,10 +143,14 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                             pruning=cfg.pruning),
         time_budget=cfg.time_per_step_s, max_trials=cfg.trials_per_step, seed=cfg.seed)
 
-    world = World(sc, setup.robot)
-    humans = humans_for_scenario(sc, HumanParams(speed=cfg.human_speed, noise=cfg.human_noise,
-                                                 erratic_switch_prob=cfg.erratic_switch_prob),
-                                 seed=cfg.seed)
+    world = World(sc, setup.robot, WorldParams(
+        safety=SafetyParams(enabled=cfg.safety, human_speed=cfg.safety_human_speed,
+                            reaction_time=cfg.safety_reaction_time),
+        command_timeout_s=cfg.command_timeout_s))
+    humans = humans_for_scenario(sc, HumanParams(
+        speed=cfg.human_speed, noise=cfg.human_noise, erratic_switch_prob=cfg.erratic_switch_prob,
+        motion=cfg.human_motion, curvature=cfg.human_curvature,
+        hesitate_prob=cfg.hesitate_prob), seed=cfg.seed)
     beliefs = HumanBeliefs(human_ids)
     points = {c.id: can_grasp_point(c) for c in sc.cans}
 
@@ -145,6 +166,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     target = -1
     step = 0
     hands_prev = [world.hands[h].copy() for h in human_ids]
+    standing_contacts = 0
     try:
         while not world.done and world.elapsed < cfg.max_time_s:
             remaining_ids = set(world.remaining)
@@ -172,6 +194,9 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
             for _ in range(substeps):
                 res = sim_step(world, humans)   # humans move, then the world steps
                 step += 1
+                if not world.moving and any(e.kind == 0 and e.agent_b in human_ids
+                                            for e in res.events):
+                    standing_contacts += 1
                 if res.taken:
                     for cid, who in res.taken:
                         if who != "robot" and target >= 0 and goal_ids[target] == cid:
@@ -187,6 +212,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
         hand_contacts = sum(1 for e in contact_events if e.agent_b in human_ids or e.agent_a in human_ids)
         scene_contacts = len(contact_events) - hand_contacts
         events = [e.as_dict() for e in world.events if e.kind in (0, 1)]
+        se = summary["safety_events"]
     finally:
         world.close()
     ms = summary["min_separation_m"]
@@ -198,4 +224,6 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
         separation_violations=int(summary["safety_events"]["separation_violations"]),
         min_separation_m=None if ms is None or not math.isfinite(ms) else float(ms),
         brakes=brakes, conflicts=conflicts, decisions=len(decision_times),
-        decision_times_s=decision_times, wall_time_s=time.perf_counter() - wall0)
+        decision_times_s=decision_times, wall_time_s=time.perf_counter() - wall0,
+        contacts_arm_standing=standing_contacts, protective_stops=int(se["protective_stops"]),
+        speed_reductions=int(se["speed_reductions"]), watchdog=int(se["watchdog"]))

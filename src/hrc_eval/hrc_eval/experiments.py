@@ -21,6 +21,17 @@ import numpy as np
 from hrc_eval.episode import EpisodeConfig, run_episode
 
 ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
+# Hostile humans (issue 9), each a preset of EpisodeConfig fields; explicit options win.
+HUMANS = {
+    "nominal": {},
+    # goal switches mid-reach: each reach (also a switched one) switches with p = 0.5
+    "erratic": {"erratic_switch_prob": 0.5},
+    # 2 m/s hands; the planner keeps its nominal 0.5 m/s model of them
+    "fast": {"human_speed": 2.0, "planner_human_speed": 0.5},
+    # not the planner's model: curved minimum-jerk reaches (peak 1.875 x the mean speed)
+    # that hesitate and double back in 30 % of the reaches
+    "curved": {"human_motion": "minjerk", "human_curvature": 0.3, "hesitate_prob": 0.3},
+}
 
 
 def episode_seeds(root_seed: int, episodes: int) -> list[int]:
@@ -89,13 +100,19 @@ def aggregate(results: list[dict]) -> dict:
             "decision_time_p50_s": float(np.percentile(dts, 50)) if dts.size else None,
             "decision_time_p99_s": float(np.percentile(dts, 99)) if dts.size else None,
             "wall_time_mean_s": float(np.mean([r["wall_time_s"] for r in rs])),
+            # the world's safety functions (missing in results of older runs: 0)
+            "contacts_arm_standing": int(sum(r.get("contacts_arm_standing", 0) for r in rs)),
+            "protective_stops_mean": float(np.mean([r.get("protective_stops", 0) for r in rs])),
+            "speed_reductions_mean": float(np.mean([r.get("speed_reductions", 0) for r in rs])),
+            "watchdog": int(sum(r.get("watchdog", 0) for r in rs)),
         }
     return out
 
 
 def format_table(agg: dict, title: str = "") -> str:
     head = ("algorithm", "eps", "done", "time [s]", "robot cans", "contacts", "sep.viol",
-            "min sep [m]", "brakes", "conflicts", "dec p50 [ms]", "dec p99 [ms]")
+            "min sep [m]", "brakes", "conflicts", "dec p50 [ms]", "dec p99 [ms]",
+            "prot. stops", "contacts arm standing")
     rows = []
     for alg, a in agg.items():
         t = (f"{a['completion_time_mean_s']:.2f} +- {a['completion_time_stderr_s']:.2f}"
@@ -105,7 +122,9 @@ def format_table(agg: dict, title: str = "") -> str:
                      f"{a['separation_violations_mean']:.2f}",
                      "-" if a["min_separation_m"] is None else f"{a['min_separation_m']:.3f}",
                      f"{a['brakes_mean']:.1f}", f"{a['conflicts_mean']:.2f}",
-                     f"{1e3 * a['decision_time_p50_s']:.1f}", f"{1e3 * a['decision_time_p99_s']:.1f}"))
+                     f"{1e3 * a['decision_time_p50_s']:.1f}", f"{1e3 * a['decision_time_p99_s']:.1f}",
+                     f"{a.get('protective_stops_mean', 0.0):.1f}",
+                     str(a.get("contacts_arm_standing", 0))))
     lines = [f"| {' | '.join(head)} |", "|" + "---|" * len(head)]
     lines += [f"| {' | '.join(r)} |" for r in rows]
     return (f"{title}\n" if title else "") + "\n".join(lines)
@@ -163,9 +182,28 @@ def build_parser() -> argparse.ArgumentParser:
                     help="m added to D_hum in the planner's model")
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
-    ap.add_argument("--human-speed", type=float, default=EpisodeConfig.human_speed)
+    ap.add_argument("--human-speed", "--hand-speed", dest="human_speed", type=float, default=None,
+                    help=f"hand speed, m/s (default {EpisodeConfig.human_speed}; 'fast': 2.0)")
     ap.add_argument("--human-noise", type=float, default=EpisodeConfig.human_noise)
-    ap.add_argument("--erratic", type=float, default=0.0, help="erratic goal-switch probability")
+    ap.add_argument("--erratic", type=float, default=None,
+                    help="erratic goal-switch probability per reach (default 0; 'erratic': 0.5)")
+    ap.add_argument("--human", choices=sorted(HUMANS), default="nominal",
+                    help="human preset: nominal (the planner's model), erratic (goal switches "
+                         "mid-reach), fast (2 m/s hands, the planner assumes 0.5), curved "
+                         "(minimum-jerk curved reaches that hesitate and double back)")
+    ap.add_argument("--human-motion", choices=("straight", "minjerk"), default=None)
+    ap.add_argument("--hesitate", type=float, default=None,
+                    help="minjerk: probability a reach hesitates and doubles back")
+    ap.add_argument("--planner-human-speed", type=float, default=None,
+                    help="hand speed in the planner's model (default: the true speed)")
+    ap.add_argument("--no-safety", action="store_true",
+                    help="turn off the world's speed and separation monitoring (the planner alone)")
+    ap.add_argument("--command-timeout", type=float, default=EpisodeConfig.command_timeout_s,
+                    help="world dead-man timeout, s (0 = off)")
+    ap.add_argument("--safety-human-speed", type=float, default=EpisodeConfig.safety_human_speed,
+                    help="K of the protective separation distance, m/s")
+    ap.add_argument("--safety-reaction-time", type=float,
+                    default=EpisodeConfig.safety_reaction_time, help="T_r, s")
     ap.add_argument("--cache-dir", default=None, help="roadmap cache folder")
     ap.add_argument("--no-progress", action="store_true")
     return ap
@@ -183,13 +221,20 @@ def main(argv=None) -> int:
         return 2
     out = Path(args.out or f"runs/experiments-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
+    human = dict(HUMANS[args.human])
+    for key, val in (("human_speed", args.human_speed), ("erratic_switch_prob", args.erratic),
+                     ("human_motion", args.human_motion), ("hesitate_prob", args.hesitate),
+                     ("planner_human_speed", args.planner_human_speed)):
+        if val is not None:
+            human[key] = val
     base = EpisodeConfig(
         scenario=args.scenario, max_time_s=args.max_time,
         trials_per_step=args.trials_per_step or None, time_per_step_s=args.time_per_step,
         num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
-        r_hum=args.r_hum, d_hum_margin=args.d_hum_margin,
-        human_speed=args.human_speed, human_noise=args.human_noise,
-        erratic_switch_prob=args.erratic, cache_dir=args.cache_dir)
+        r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, human_noise=args.human_noise,
+        cache_dir=args.cache_dir, safety=not args.no_safety,
+        command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,
+        safety_reaction_time=args.safety_reaction_time, **human)
     seeds = episode_seeds(args.seed, args.episodes)
     configs = [replace(base, algorithm=a, seed=s) for a in algs for s in seeds]
     # Build (or load) the roadmap once before forking workers.
@@ -203,8 +248,10 @@ def main(argv=None) -> int:
         results = run_batch(configs, None, progress=not args.no_progress)
     agg = aggregate(results)
     table = format_table(agg, f"scenario {args.scenario}, {args.episodes} episodes per algorithm, "
-                              f"seed {args.seed}")
+                              f"seed {args.seed}, human {args.human}, safety layer "
+                              f"{'off' if args.no_safety else 'on'}")
     doc = {"scenario": args.scenario, "episodes_per_algorithm": args.episodes, "seed": args.seed,
+           "human": args.human, "safety": not args.no_safety,
            "config": {f.name: getattr(base, f.name) for f in fields(base) if f.name not in ("algorithm", "seed")},
            "wall_time_s": time.perf_counter() - t0, "algorithms": agg, "episodes": results}
     doc.update(agg)  # per-algorithm keys at the top level too

@@ -6,6 +6,10 @@ perturbed by Gaussian noise, lingers to grasp once within the grasp distance, ca
 to its drop-off point, pauses, and picks the next can. It never looks at the robot. When its
 target disappears before it arrives (the robot took it) it picks another. An erratic mode
 switches goals mid-reach with a given probability per reach (robustness tests of issue 9).
+A second reach model, different from the planner's straight line at constant speed
+(`motion="minjerk"`): each reach is a minimum-jerk motion (bell-shaped speed profile, peak
+1.875 times the mean `speed`) along a curve bowed sideways by `curvature` times the reach
+length, and with `hesitate_prob` the hand stops part-way, doubles back 0.15 m, and goes on.
 Several hands are several models with seeds derived from one episode seed.
 """
 from __future__ import annotations
@@ -38,8 +42,20 @@ class HumanParams:
     erratic_switch_prob: float = 0.0  # probability that a reach switches goal half-way
     grasp_distance: float = 0.05     # m: arrival at a can (use the scenario's D_g)
     dropoff_tolerance: float = 0.02  # m: arrival at the drop-off
+    motion: str = "straight"         # reach model: "straight" (the paper's) or "minjerk"
+    curvature: float = 0.25          # minjerk: sideways bow as a fraction of the reach length
+    hesitate_prob: float = 0.0       # minjerk: probability a reach stops and doubles back
 
     def validated(self) -> "HumanParams":
+        if self.motion not in ("straight", "minjerk"):
+            raise ValueError(f"HumanParams.motion must be 'straight' or 'minjerk', got "
+                             f"{self.motion!r}")
+        for name in ("curvature", "hesitate_prob"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise ValueError(f"HumanParams.{name} must be finite and >= 0, got {v!r}")
+        if self.hesitate_prob > 1:
+            raise ValueError("HumanParams.hesitate_prob must be <= 1")
         for name in ("speed", "noise", "linger", "drop_pause", "start_delay",
                      "erratic_switch_prob", "grasp_distance", "dropoff_tolerance"):
             v = getattr(self, name)
@@ -79,9 +95,14 @@ class HumanModel:
         self.goals = {str(k): _point(v, f"goal {k}") for k, v in goals.items()}
         self.seed = int(seed)
         # Separate streams: the order of goals does not depend on the noise or the step size.
-        goal_ss, noise_ss = np.random.SeedSequence(self.seed).spawn(2)
+        # (spawn(3)'s first two children are spawn(2)'s: the straight model is unchanged)
+        goal_ss, noise_ss, shape_ss = np.random.SeedSequence(self.seed).spawn(3)
         self._rng = np.random.default_rng(goal_ss)
         self._noise_rng = np.random.default_rng(noise_ss)
+        self._shape_rng = np.random.default_rng(shape_ss)
+        self._segments: list = []   # minjerk: [(start, control, end, duration)], in order
+        self._seg_time = 0.0
+        self._offset = np.zeros(3)  # minjerk: accumulated noise
         self.position = self.start.copy()
         self.phase = IDLE
         self.goal_id = ""
@@ -153,7 +174,12 @@ class HumanModel:
                     self._start_reach(others, exclude=None, allow_switch=True)
                     return budget
             target = self.goals[self.goal_id]
-            budget = self._move_toward(target, budget, p.grasp_distance)
+            if p.motion == "minjerk":
+                if not self._segments:
+                    self._plan_segments(target)
+                budget = self._follow_segments(budget)
+            else:
+                budget = self._move_toward(target, budget, p.grasp_distance)
             if self._within_grasp():
                 self._grasped()
             return budget
@@ -182,7 +208,60 @@ class HumanModel:
         if allow_switch and self.params.erratic_switch_prob > 0:
             if self._rng.random() < self.params.erratic_switch_prob:
                 self._switch_at = float(self._rng.uniform(0.3, 0.7))
+        if self.params.motion == "minjerk":
+            self._plan_segments(self.goals[self.goal_id])
 
+    def _plan_segments(self, goal: np.ndarray) -> None:
+        """Minimum-jerk pieces from here to goal: one curved reach, or (hesitating) a part,
+        a step back and the rest."""
+        p, rng = self.params, self._shape_rng
+        start = self.position.copy()
+        self._segments, self._seg_time = [], 0.0
+        self._offset = np.zeros(3)
+        pieces = [(start, goal)]
+        if p.hesitate_prob > 0 and rng.random() < p.hesitate_prob:
+            u = goal - start
+            length = float(np.linalg.norm(u))
+            if length > 0.3:
+                mid = start + float(rng.uniform(0.35, 0.6)) * u
+                back = mid - 0.15 * u / length
+                pieces = [(start, mid), (mid, back), (back, goal)]
+        bow = np.array([0.0, 0.0])
+        for a, b in pieces:
+            u = b - a
+            length = float(np.linalg.norm(u))
+            side = np.cross(u, [0.0, 0.0, 1.0])
+            if np.linalg.norm(side) < 1e-9:
+                side = np.array([1.0, 0.0, 0.0])
+            side /= np.linalg.norm(side)
+            bow = float(rng.uniform(-1.0, 1.0)) * p.curvature * length
+            ctrl = 0.5 * (a + b) + bow * side
+            # the duration that gives the set mean speed over the curve's length
+            ts = np.linspace(0.0, 1.0, 21)[:, None]
+            pts = (1 - ts) ** 2 * a + 2 * ts * (1 - ts) * ctrl + ts ** 2 * b
+            arc = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+            self._segments.append((a, ctrl, b, max(arc / p.speed, 1e-6)))
+
+    def _follow_segments(self, budget: float) -> float:
+        """Advance along the minimum-jerk pieces; returns the unused time once arrived."""
+        p = self.params
+        while self._segments and budget > 1e-12:
+            a, ctrl, b, T = self._segments[0]
+            used = min(budget, T - self._seg_time)
+            self._seg_time += used
+            budget -= used
+            x = min(self._seg_time / T, 1.0)
+            s = x ** 3 * (10 - 15 * x + 6 * x * x)      # minimum jerk, rest to rest
+            base = (1 - s) ** 2 * a + 2 * s * (1 - s) * ctrl + s ** 2 * b
+            if p.noise > 0 and used > 0:
+                self._offset = self._offset + self._noise_rng.normal(0.0, p.noise * np.sqrt(used), 3)
+            last = len(self._segments) == 1
+            # the noise fades out on the last piece so the hand arrives at the goal
+            self.position = base + (self._offset * (1 - s) if last else self._offset)
+            if self._seg_time >= T - 1e-12:
+                self._segments.pop(0)
+                self._seg_time = 0.0
+        return budget
     def _grasped(self) -> None:
         self.phase = GRASP
         self.carrying = self.goal_id
