@@ -12,6 +12,21 @@
     hand_grasp_dwell: 0.1        # s a hand stays within D_g of a can, nearly still, to take it
     hand_grasp_still: 0.02       # m, largest hand motion during that dwell
     stop_on_reject: true         # a rejected trajectory brings the arm to a stop
+    # speed and separation monitoring (docs/SAFETY.md): S_p = S_h + S_r + S_s + C + Z_d + Z_r
+    safety_enabled: true
+    safety_human_speed: 2.0      # K, m/s: ISO 13855 approach speed of a hand near the hazard
+    safety_reaction_time: 0.1    # T_r, s: hand topic period + DDS latency + control step
+    safety_intrusion: 0.0        # C, m: the hand sphere (radius 0.05 m) bounds the hand
+    safety_human_uncertainty: 0.02   # Z_d, m
+    safety_robot_uncertainty: 0.01   # Z_r, m
+    safety_hysteresis: 0.05      # m of extra separation to speed up again / resume
+    safety_stale_hand_after_s: 0.1   # s; older hand samples widen S_p by K * age (0 = off)
+    command_timeout_s: 0.2       # dead-man: no trajectory for this long while moving -> stop
+    # input rules (stamp 0 = unstamped, accepted; see docs/SAFETY.md)
+    max_stamp_future_s: 0.1      # s
+    max_stamp_age_s: 0.5         # s, trajectories
+    max_hand_age_s: 0.2          # s, hand points
+    workspace_margin: 0.5        # m around the table footprint (floor to 1.5 m above the top)
     log_throttle_s: 2.0          # s between repeated log lines of one kind
     summary_path: ""             # write the episode summary JSON here (done and on exit)
     trace_path: ""               # write a JSON-lines trace here (for render_episode)

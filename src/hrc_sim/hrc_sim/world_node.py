@@ -7,7 +7,6 @@ All simulation logic lives in hrc_sim.world; this module only converts messages.
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -30,6 +29,22 @@ SPEC = [
           "s a hand must stay within D_g of a can, nearly still, to take it"),
     Param("hand_grasp_still", float, "m, largest hand motion allowed during that dwell"),
     Param("stop_on_reject", bool, "stop the arm when a trajectory is rejected"),
+    Param("safety_enabled", bool, "speed and separation monitoring (docs/SAFETY.md)"),
+    Param("safety_human_speed", float, "K, human approach speed in S_p, m/s (ISO 13855)"),
+    Param("safety_reaction_time", float, "T_r, reaction time in S_p, s"),
+    Param("safety_intrusion", float, "C, intrusion distance in S_p, m"),
+    Param("safety_human_uncertainty", float, "Z_d, hand position uncertainty in S_p, m"),
+    Param("safety_robot_uncertainty", float, "Z_r, arm position uncertainty in S_p, m"),
+    Param("safety_hysteresis", float, "m of extra separation to speed up again / resume"),
+    Param("safety_stale_hand_after_s", float,
+          "s; an older hand sample widens S_p by K * age (0 = off)"),
+    Param("command_timeout_s", float,
+          "dead-man: no accepted trajectory for this long while the arm moves -> stop (0 = off)"),
+    Param("max_stamp_future_s", float, "reject messages stamped later than now + this, s"),
+    Param("max_stamp_age_s", float, "reject trajectories stamped earlier than now - this, s"),
+    Param("max_hand_age_s", float, "reject hand points stamped earlier than now - this, s"),
+    Param("workspace_margin", float,
+          "m; hand points outside the table footprint grown by this are rejected"),
     Param("log_throttle_s", float, "s between repeated log lines of one kind"),
     Param("summary_path", str, "write the episode summary JSON here (on done and on exit)"),
     Param("trace_path", str, "write a JSON-lines trace here for render_episode ('' = off)"),
@@ -61,6 +76,9 @@ def make_node():
     from hrc_sim.node_util import diag_values, qos_reliable
     from hrc_sim.trajectory import TrajectoryError
     from hrc_sim.episode import trace_line
+    from hrc_sim.inputs import (StampChecker, StampRules, check_duration, check_hand,
+                                check_point_derivatives, stamp_seconds, workspace_box)
+    from hrc_sim.safety import SafetyParams
     from hrc_sim.world import World, WorldParams
 
     class WorldNode(Node):
@@ -72,7 +90,19 @@ def make_node():
             self.world = World(self.scenario, params=WorldParams(
                 dt=p["dt"], grasp_approach_radius=p["grasp_approach_radius"],
                 hand_grasp_dwell=p["hand_grasp_dwell"], hand_grasp_still=p["hand_grasp_still"],
-                stop_on_reject=p["stop_on_reject"]))
+                stop_on_reject=p["stop_on_reject"], command_timeout_s=p["command_timeout_s"],
+                safety=SafetyParams(
+                    enabled=p["safety_enabled"], human_speed=p["safety_human_speed"],
+                    reaction_time=p["safety_reaction_time"], intrusion=p["safety_intrusion"],
+                    human_uncertainty=p["safety_human_uncertainty"],
+                    robot_uncertainty=p["safety_robot_uncertainty"],
+                    hysteresis=p["safety_hysteresis"],
+                    stale_hand_after=p["safety_stale_hand_after_s"])))
+            self.traj_stamps = StampChecker(StampRules(p["max_stamp_future_s"], p["max_stamp_age_s"]))
+            self.hand_stamps = {h: StampChecker(StampRules(p["max_stamp_future_s"],
+                                                           p["max_hand_age_s"]))
+                                for h in self.world.human_ids}
+            self.workspace = workspace_box(self.scenario, p["workspace_margin"])
             self.throttle = Throttle(p["log_throttle_s"])
             self.pub_joints = self.create_publisher(JointState, "/joint_states", qos_reliable(10))
             self.pub_scene = self.create_publisher(Scene, "/scene", qos_reliable(1, latched=True))
@@ -111,16 +141,22 @@ def make_node():
                 f"{self.world.human_ids}), dt {self.world.dt} s, {p['rate_hz']} Hz")
 
         # -- inputs ----------------------------------------------------------------------
+        def now_s(self):
+            return self.get_clock().now().nanoseconds * 1e-9
+
         def on_trajectory(self, msg):
             err = None
+            bad = None
+            n = len(msg.joint_names)
             for k, pt in enumerate(msg.points):
-                for name in ("velocities", "accelerations"):
-                    vals = list(getattr(pt, name))
-                    if err is None and vals and len(vals) != len(msg.joint_names):
-                        err = TrajectoryError(f"points[{k}].{name}",
-                                              f"{len(vals)} values for {len(msg.joint_names)} joints")
-                    if err is None and vals and not all(math.isfinite(v) for v in vals):
-                        err = TrajectoryError(f"points[{k}].{name}", "NaN or inf")
+                bad = bad or check_duration(k, pt.time_from_start.sec, pt.time_from_start.nanosec)
+                bad = bad or check_point_derivatives(k, n, pt.velocities, pt.accelerations,
+                                                     self.world.velocity_limits if n == 6 else None)
+            if bad is None:  # last: a message rejected for its content does not advance the order
+                bad = self.traj_stamps.check(
+                    stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec), self.now_s())
+            if bad is not None:
+                err = TrajectoryError(bad.field, bad.detail)
             if err is not None:  # the core only sees positions: count this one here
                 self.world.reject("trajectory", err.field, str(err))
                 if self.p["stop_on_reject"]:
@@ -142,12 +178,16 @@ def make_node():
 
         def on_hand(self, hid, msg):
             pt = (msg.point.x, msg.point.y, msg.point.z)
-            if msg.header.frame_id not in ("", "world"):
-                self.world.reject("hand", "frame_id", f"{hid}: frame {msg.header.frame_id!r}")
-                self.throttle(f"hand.frame.{hid}", self.get_logger().warning,
-                              f"dropped /{hid}/hand in frame {msg.header.frame_id!r} "
-                              f"(expected 'world')")
+            bad = check_hand(pt, msg.header.frame_id, self.workspace)
+            if bad is None:
+                bad = self.hand_stamps[hid].check(
+                    stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec), self.now_s())
+            if bad is not None:
+                self.world.reject("hand", bad.field, f"{hid}: {bad.detail}")
+                self.throttle(f"hand.{bad.field}.{hid}", self.get_logger().warning,
+                              f"dropped /{hid}/hand: {bad}")
                 self.flush_events()
+                self.publish_diagnostics()
                 return
             try:
                 self.world.set_hand(hid, pt)
@@ -313,7 +353,15 @@ def make_node():
                         "separation_violations": w.counts["separation_violation"],
                         "min_separation_m": f"{w.min_separation:.4f}",
                         "remaining": len(w.remaining), "elapsed_s": f"{w.elapsed:.2f}",
-                        "steps": w.steps, "timer_overruns": self.overruns})
+                        "steps": w.steps, "timer_overruns": self.overruns,
+                        "safety_enabled": w.safety.params.enabled,
+                        "safety_state": w.safety.state,
+                        "speed_scale": f"{w._tracker.scale:.3f}",
+                        "speed_reductions": w.counts["speed_reduction"],
+                        "protective_stops": w.counts["protective_stop"],
+                        "resumes": w.counts["resume"],
+                        "watchdog": w.counts["watchdog"],
+                        "watchdog_tripped": w.watchdog_tripped})
             return out
 
         def publish_diagnostics(self):
