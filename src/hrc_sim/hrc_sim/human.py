@@ -180,7 +180,8 @@ class HumanModel:
                 budget = self._follow_segments(budget)
             else:
                 budget = self._move_toward(target, budget, p.grasp_distance)
-            if self._within_grasp():
+            # a minimum-jerk reach ends at rest on the goal
+            if self._within_grasp() and (p.motion != "minjerk" or not self._segments):
                 self._grasped()
             return budget
         if self.phase == GRASP:
