@@ -132,15 +132,18 @@ class SafetyMonitor:
         ss = np.maximum((seg * seg).sum(-1), 1e-18)
         rel = H[:, None, :] - a0[None]                             # (M, L, 3)
         t = np.clip((rel * seg).sum(-1) / ss, 0.0, 1.0)            # (M, L)
-        # the closest point and both ends, their velocities and directions to the hand
-        pts = np.stack([a0[None] + t[..., None] * seg, np.broadcast_to(a0, rel.shape),
-                        np.broadcast_to(b0, rel.shape)])           # (3, M, L, 3)
-        vel = np.stack([va[None] + t[..., None] * (vb - va), np.broadcast_to(va, rel.shape),
-                        np.broadcast_to(vb, rel.shape)])
-        diff = H[None, :, None, :] - pts
-        dist = np.sqrt((diff * diff).sum(-1))                      # (3, M, L)
-        v_r = np.maximum(((vel * diff).sum(-1) / np.maximum(dist, 1e-12)).max(0), 0.0)
-        d = dist[0] - self.radii[None, :] - self.hand_radius
+        # directed speed toward the hand at the closest point and at both ends
+        P = a0[None] + t[..., None] * seg                          # (M, L, 3)
+        diff = H[:, None, :] - P
+        dist = np.sqrt((diff * diff).sum(-1))                      # (M, L)
+        vP = va[None] + t[..., None] * (vb - va)[None]
+        relb = H[:, None, :] - b0[None]
+        v_r = np.maximum.reduce([
+            (vP * diff).sum(-1) / np.maximum(dist, 1e-12),
+            (va[None] * rel).sum(-1) / np.maximum(np.sqrt((rel * rel).sum(-1)), 1e-12),
+            (vb[None] * relb).sum(-1) / np.maximum(np.sqrt((relb * relb).sum(-1)), 1e-12),
+            np.zeros_like(dist)])
+        d = dist - self.radii[None, :] - self.hand_radius
         T_s1 = float(np.max(np.abs(vn) / self.a_max))
         c = (v_h * (p.reaction_time + stale) + p.intrusion + p.human_uncertainty
              + p.robot_uncertainty)[:, None] + np.zeros_like(d)
