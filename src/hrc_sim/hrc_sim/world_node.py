@@ -148,10 +148,14 @@ def make_node():
             err = None
             bad = None
             n = len(msg.joint_names)
+            names = list(msg.joint_names)
+            # the limits in the message's joint order (unknown names: the core rejects them)
+            order = [self.world.joint_names.index(j) for j in names
+                     if j in self.world.joint_names]
+            limits = self.world.velocity_limits[order] if len(order) == n else None
             for k, pt in enumerate(msg.points):
                 bad = bad or check_duration(k, pt.time_from_start.sec, pt.time_from_start.nanosec)
-                bad = bad or check_point_derivatives(k, n, pt.velocities, pt.accelerations,
-                                                     self.world.velocity_limits if n == 6 else None)
+                bad = bad or check_point_derivatives(k, n, pt.velocities, pt.accelerations, limits)
             if bad is None:  # last: a message rejected for its content does not advance the order
                 bad = self.traj_stamps.check(
                     stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec), self.now_s())
