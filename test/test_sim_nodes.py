@@ -22,6 +22,9 @@ FAST_HUMAN = ["-p", "speed:=2.0", "-p", "linger:=0.2", "-p", "drop_pause:=0.05",
               "-p", "start_delay:=0.0", "-p", "seed:=3"]
 
 
+WORLD_UNGUARDED = ["-p", "safety_enabled:=false", "-p", "command_timeout_s:=0.0"]
+
+
 def start_world(g, *params):
     g.start("world", [g.exe("hrc_sim", "world"), "--ros-args", "-p", "scenario:=default",
                       *params])
@@ -93,7 +96,9 @@ def test_two_humans_each_on_their_own_topics(ros_graph):
 def test_trajectory_moves_the_arm_within_the_speed_limit(ros_graph):
     g = ros_graph
     joints = g.collect("/joint_states", JointState, qos=reliable(1000))
-    start_world(g)
+    # One long scripted motion: no planner stream (dead-man) and no hand (the safety layer
+    # would slow the arm for a hand it has not seen yet); both are tested in test_world_safety.
+    start_world(g, *WORLD_UNGUARDED)
     robot = RobotModel()
     target = robot.home + np.array([0.6, 0.25, -0.3, 0.4, 0.3, -0.5])
     assert robot.within_limits(target)
@@ -118,7 +123,8 @@ def test_trajectory_moves_the_arm_within_the_speed_limit(ros_graph):
 def test_motion_into_the_hand_path_is_a_safety_event(ros_graph):
     g = ros_graph
     events = g.collect("/safety/events", SafetyEvent, qos=reliable(100))
-    start_world(g)
+    # The world's metrics without its safety layer (which would stop the arm first).
+    start_world(g, *WORLD_UNGUARDED)
     robot = RobotModel.for_scenario(load_scenario("default"))
     target = robot.home + np.array([0.0, 0.6, -0.6, 0.0, 0.0, 0.0])
     hand = g.publisher("/human/hand", PointStamped)
