@@ -172,12 +172,17 @@ if [ "$RECORD" = 1 ]; then  # first, so it sees every node's first messages; sto
 fi
 start_node world "$(exe hrc_sim world)" --ros-args -p "scenario:=$SCENARIO" \
   -p "summary_path:=$WORLD_SUMMARY" -p "trace_path:=$OUT/trace.jsonl"
-start_node human "$(exe hrc_sim human)" --ros-args -p "scenario:=$SCENARIO" -p "seed:=$SEED"
+# The human holds still until every node that listens to the hand (world, belief tracker,
+# planner, recorder) has subscribed: the first reach is then planned for and recorded.
+HAND_SUBSCRIBERS=$(( 1 + RECORD ))
 if [ "$ALGORITHM" != none ]; then
+  HAND_SUBSCRIBERS=$(( HAND_SUBSCRIBERS + 2 ))
   start_node belief_tracker "$(exe hrc_belief belief_tracker)" --ros-args -p "human_ids:=['*']"
   start_node planner "$(exe hrc_planner planner)" --ros-args -p "scenario:=$SCENARIO" \
     -p "algorithm:=$ALGORITHM" -p "seed:=$SEED"
 fi
+start_node human "$(exe hrc_sim human)" --ros-args -p "scenario:=$SCENARIO" -p "seed:=$SEED" \
+  -p "wait_for_subscribers:=$HAND_SUBSCRIBERS"
 
 # --- wait until done, a node dies, or the timeout ---------------------------------------------
 STATUS=timeout

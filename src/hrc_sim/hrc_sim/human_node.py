@@ -24,6 +24,8 @@ SPEC = [
     Param("linger", float, "s held at a can to grasp it"),
     Param("drop_pause", float, "s held at the drop-off before the next reach"),
     Param("start_delay", float, "s after the first /scene before the first reach"),
+    Param("wait_for_subscribers", int, "hold the hands still until every hand topic has this many "
+          "subscribers (e.g. world, belief tracker, planner, recorder); 0: start at the first /scene"),
     Param("erratic_switch_prob", float, "probability that a reach switches goal half-way"),
     Param("rate_hz", float, "hand points per second; each step is 1/rate_hz simulated s"),
     Param("max_catchup_steps", int, "most steps run in one tick when the timer lags wall time"),
@@ -125,11 +127,28 @@ def make_node():
             first = self.remaining is None
             self.remaining = [o[0] for o in objs]
             if first:
-                self._t0 = time.monotonic()
-                self.get_logger().info(f"first /scene: {len(self.remaining)} cans; starting")
+                self.get_logger().info(f"first /scene: {len(self.remaining)} cans")
+
+        def ready(self) -> bool:
+            """A scene has arrived and every hand topic has its expected subscribers: the
+            episode's clock starts then (so a recorder or planner still discovering misses
+            nothing of the first reach)."""
+            if self.remaining is None:
+                return False
+            need = int(self.p["wait_for_subscribers"])
+            have = min(pub.get_subscription_count() for pub in self.pub_hand.values())
+            if have < need:
+                self.throttle("waiting", self.get_logger().info,
+                              f"holding the hands: {have} of {need} subscribers on the hand topics")
+                return False
+            self._t0 = time.monotonic()
+            self.get_logger().info(f"starting ({len(self.remaining)} cans, {have} subscribers)")
+            return True
 
         def tick(self):
-            if self.remaining is not None:
+            if self._t0 is None:
+                self.ready()
+            if self._t0 is not None:
                 due = int((time.monotonic() - self._t0) / self.dt) - self._steps
                 if due > self.p["max_catchup_steps"]:
                     self.counters["timer_overruns"] += 1
