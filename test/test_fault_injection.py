@@ -5,8 +5,9 @@ Each test waits until the arm moves, SIGKILLs one node's process group and measu
 world's /joint_states (header stamps, the same wall clock as the kill), the time from the kill
 until the arm is at rest (every joint slower than REST_SPEED) for good. Requirement (issue 9,
 "the arm is stopped within 0.3 s"): the stop begins within STOP_WITHIN_S, so the arm is at
-rest within STOP_WITHIN_S plus the time its acceleration limit needs from the speed at the
-kill (v / a_max: 0.5 s from the UR5e's full joint speed, which no controller can beat); the
+rest within STOP_WITHIN_S plus the braking time from the fastest it moved after the kill
+(v / a: 0.5 s from the UR5e's full joint speed at its acceleration limit, which no
+controller can beat); the
 other nodes keep running; after the killed node is started again the episode completes.
 The stop after a dead human or belief tracker comes from the planner's watchdogs
 (hand_timeout_s, belief_timeout_s); after a dead planner from the world's dead-man watchdog
@@ -33,6 +34,8 @@ REST_SPEED = 1e-3          # rad/s: every joint slower than this is "at rest"
 MOVING_SPEED = 0.3         # rad/s: the kill comes while some joint moves at least this fast
 WINDOW_S = 1.0             # s after the kill in which the arm must come to rest and stay
 A_MAX = 2 * math.pi        # rad/s^2: the UR5e's joint acceleration limit (hrc_prm's model)
+STOP_DECEL = 0.75 * A_MAX  # the planner's watchdog stop is planned at 0.75 of the limit
+STOP_SLACK_S = 0.03        # s: three joint-state periods
 
 
 def argv(g, name):
@@ -66,6 +69,15 @@ def start_stack(g):
     g.wait_for_subscriber("/human/hand", timeout=60, subscribers=3)   # world, belief, planner
     procs["human"] = g.start("human", argv(g, "human"))
     return procs
+
+
+def peak_after(joints, t_kill: float, t_rest: float) -> tuple[float, float]:
+    """(time from t_kill, speed) of the fastest joint state between the kill and rest."""
+    window = [m for m in joints.messages if t_kill <= stamp(m) <= t_rest]
+    if not window:
+        return 0.0, 0.0
+    peak = max(window, key=speed)
+    return stamp(peak) - t_kill, speed(peak)
 
 
 def rest_after(joints, t_kill: float) -> tuple[float | None, float]:
@@ -124,8 +136,11 @@ def test_kill_9_stops_the_arm_and_the_episode_completes_after_a_restart(ros_grap
     assert restart.alive() and all(p.alive() for n, p in procs.items() if n != victim)
     final = [m for m in done if m.done][-1]
     assert final.total == 6 and not final.remaining_ids
-    braking_s = v_kill / A_MAX
-    assert stop_s < STOP_WITHIN_S + braking_s, (
+    # The stop begins within STOP_WITHIN_S: the arm is at rest within that plus the braking
+    # time from the fastest it moved after the kill, at STOP_DECEL (plus STOP_SLACK_S).
+    t_peak, v_peak = peak_after(joints, t_kill, t_kill + stop_s)
+    braking_s = v_peak / STOP_DECEL
+    assert stop_s < STOP_WITHIN_S + braking_s + STOP_SLACK_S, (
         f"the arm came to rest {stop_s:.3f} s after the {victim} was killed: the stop did not "
-        f"begin within {STOP_WITHIN_S} s (speed at the kill {v_kill:.2f} rad/s, from which the "
-        f"acceleration limit needs {braking_s:.3f} s)")
+        f"begin within {STOP_WITHIN_S} s (peak {v_peak:.2f} rad/s at {t_peak:.3f} s, from which "
+        f"braking takes {braking_s:.3f} s)")
