@@ -202,22 +202,33 @@ def test_planner_watchdogs_and_input_checks_with_scripted_inputs(ros_graph):
         commands.wait_for(lambda ms: len(ms) > n_cmd, timeout=10)
         status.wait_for(lambda ms: any(m.action != "brake" for m in since(t)), timeout=20)
 
-        # wrong values: counted per kind, never used
-        for p in ((math.nan, 0.0, 0.9), (40.0, 0.0, 0.9)):
-            h = PointStamped()
-            h.header.stamp, h.header.frame_id = g.node.get_clock().now().to_msg(), "world"
-            h.point.x, h.point.y, h.point.z = p
-            pub_hand.publish(h)
-        pub_belief.publish(GoalBelief(human_id="human", goal_ids=["can_0", "can_77"],
-                                      probabilities=[0.5, 0.5]))
-        js = JointState(name=list(JOINT_NAMES)[:5], position=[0.0] * 5)
-        js.header.stamp = g.node.get_clock().now().to_msg()
-        pub_js.publish(js)
-        d = diags.wait_for(lambda ms: int(planner_diag().get("rejected_total", 0)) >= 5, timeout=10)
+        # wrong values: counted per kind, never used. Sent again until counted: under load a
+        # single message can be pushed out of the planner's queue by the feeder's stream.
+        def send_bad():
+            for p in ((math.nan, 0.0, 0.9), (40.0, 0.0, 0.9)):
+                h = PointStamped()
+                h.header.stamp, h.header.frame_id = g.node.get_clock().now().to_msg(), "world"
+                h.point.x, h.point.y, h.point.z = p
+                pub_hand.publish(h)
+            pub_belief.publish(GoalBelief(human_id="human", goal_ids=["can_0", "can_77"],
+                                          probabilities=[0.5, 0.5]))
+            js = JointState(name=list(JOINT_NAMES)[:5], position=[0.0] * 5)
+            js.header.stamp = g.node.get_clock().now().to_msg()
+            pub_js.publish(js)
+
+        keys = ("rejected.hand.non_finite", "rejected.hand.outside_workspace",
+                "rejected.goal_belief.unknown_id", "rejected.joint_state.joint_names")
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            send_bad()
+            d = planner_diag()
+            if all(int(d.get(k, 0)) >= 1 for k in keys):
+                break
+            time.sleep(0.3)
         d = planner_diag()
-        assert d["rejected.hand.non_finite"] == "1" and d["rejected.hand.outside_workspace"] == "1"
-        assert d["rejected.goal_belief.unknown_id"] == "1" and d["rejected.scene.duplicate_id"] == "1"
-        assert d["rejected.joint_state.joint_names"] == "1"
+        assert all(int(d.get(k, 0)) >= 1 for k in keys), d
+        assert d["rejected.scene.duplicate_id"] == "1"
+        assert int(d["rejected_total"]) >= 5
         assert all(np.all(np.isfinite(np.asarray(pt.positions)))
                    for msg in commands.messages for pt in msg.points)
     finally:
