@@ -290,15 +290,20 @@ SUMMARY_KEYS = [
 ]
 
 
+def _summary_value(m: dict, k: str) -> str:
+    """One SUMMARY_KEYS metric as text (per-agent dicts inline, done as yes/no)."""
+    v = m.get(k)
+    if isinstance(v, dict):
+        v = ", ".join(f"{a} {_fmt(x, 0)}" for a, x in v.items())
+    if k == "done":
+        v = "yes" if v else "no"
+    return _fmt(v)
+
+
 def summary_lines(m: dict) -> list[str]:
     out = []
     for k, label in SUMMARY_KEYS:
-        v = m.get(k)
-        if isinstance(v, dict):
-            v = ", ".join(f"{a} {_fmt(x, 0)}" for a, x in v.items())
-        if k == "done":
-            v = "yes" if v else "no"
-        out.append(f"{label}: {_fmt(v)}")
+        out.append(f"{label}: {_summary_value(m, k)}")
     b = m.get("belief") or {}
     out.append(f"belief settle time per reach: median {_fmt(b.get('settle_time_median_s'))} s, "
                f"{b.get('settled_reaches', 0)} of {len(b.get('reaches', []))} reaches settled")
@@ -320,12 +325,7 @@ def write_report(ev: Evaluation, out: Path) -> list[Path]:
         lines += [f"> **Note:** {n}", ""]
     lines += ["| metric | value |", "|---|---|"]
     for k, label in SUMMARY_KEYS:
-        v = m.get(k)
-        if isinstance(v, dict):
-            v = ", ".join(f"{a} {_fmt(x, 0)}" for a, x in v.items())
-        if k == "done":
-            v = "yes" if v else "no"
-        lines.append(f"| {label} | {_fmt(v)} |")
+        lines.append(f"| {label} | {_summary_value(m, k)} |")
     b = ev.belief
     lines += [f"| belief: settle time median / mean [s] | {_fmt(b['settle_time_median_s'])} / "
               f"{_fmt(b['settle_time_mean_s'])} ({b['settled_reaches']} of {len(b['reaches'])} reaches) |",

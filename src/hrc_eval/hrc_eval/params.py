@@ -60,3 +60,22 @@ def split_list(text: str) -> list[str]:
     """'a, b,c' or "['a', 'b']" -> ['a', 'b', 'c']."""
     text = text.strip().strip("[]")
     return [t.strip().strip("'\"") for t in text.split(",") if t.strip().strip("'\"")]
+
+
+def init_with_stop_flag(argv) -> dict:
+    """rclpy.init without rclpy's signal handlers; SIGINT and SIGTERM set the returned
+    {"flag": True}, so a node can finish its work (close a bag, end a replay) and exit."""
+    import signal
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"flag": False}
+
+    def on_signal(signum, _frame):
+        stop["flag"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return stop

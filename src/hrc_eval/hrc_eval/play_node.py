@@ -9,11 +9,10 @@ The bag may be given as the first argument (`play BAG`) or as the `bag` paramete
 """
 from __future__ import annotations
 
-import signal
 import sys
 import time
 
-from hrc_eval.params import Param, declare, help_requested, help_text, split_list
+from hrc_eval.params import Param, declare, help_requested, help_text, init_with_stop_flag, split_list
 
 PACKAGE = "hrc_eval"
 NODE = "play"
@@ -170,16 +169,8 @@ def main(argv=None) -> int:
             "[--ros-args", "[BAG] [--ros-args", 1))
         return 0
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"flag": False}
-
-    def on_signal(signum, _frame):
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = init_with_stop_flag(argv)
     node = None
     code = 0
     try:

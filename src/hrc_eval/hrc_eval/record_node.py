@@ -11,12 +11,11 @@ sequence gaps (messages lost before the recorder got them) are logged and writte
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import time
 from pathlib import Path
 
-from hrc_eval.params import Param, declare, help_requested, help_text, split_list
+from hrc_eval.params import Param, declare, help_requested, help_text, init_with_stop_flag, split_list
 
 PACKAGE = "hrc_eval"
 NODE = "record"
@@ -217,16 +216,8 @@ def main(argv=None) -> int:
         print(help_text(PACKAGE, NODE, __doc__, SPEC, TOPICS))
         return 0
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"flag": False}
-
-    def on_signal(signum, _frame):
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = init_with_stop_flag(argv)
     node = None
     code = 0
     try:
