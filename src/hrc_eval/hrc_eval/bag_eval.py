@@ -3,10 +3,12 @@ plus belief quality against the recorded ground truth. No rclpy.
 
 The definitions are the runner's (hrc_eval.episode / hrc_sim.world): contacts are the world's
 arm-hand CONTACT events, separation violations its SEPARATION_VIOLATION events, the minimum
-separation is the same arm-hand clearance the world computes (hrc_prm's
+separation is the world's own episode minimum from its /diagnostics (it measures against the
+hand it holds at each physics step). Beside it, the same clearance is recomputed (hrc_prm's
 `RobotModel.distance_to_sphere` of the recorded joint positions against the latest recorded
 hand point, the scenario's hand radius; hands sit at the scenario's start points until their
-first message, as in the world), brakes are planner decisions of kind "brake", a conflict is a
+first message, as in the world); the recorder receives hands with a latency of its own, so the
+two differ by up to hand speed times that latency. Brakes are planner decisions of kind "brake", a conflict is a
 can taken by a human while it was the planner's current target, and decision times are the
 planner's reported planning times. The per-episode record has the runner's `EpisodeResult`
 fields, so `hrc_eval.experiments.aggregate` turns it into the runner's keys.
@@ -67,7 +69,7 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
                      + "; ".join(reader.errors) + "); the readable part is evaluated")
 
     fixed = ["/task_status", "/scene", "/safety/events", "/joint_states", "/planner/status",
-             "/scene"]
+             "/diagnostics"]
     dec = reader.decoded([t for t in topics if t in fixed
                           or t.endswith(("/hand", "/goal_belief", "/true_goal"))])
 
@@ -128,7 +130,7 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
 
     # --- separation from joint states and hands ----------------------------------------------
     series: dict = {"t0_ns": t0}
-    min_sep = None
+    min_sep_joints = None
     sep_viol_joints = None
     joints = dec.get("/joint_states", [])
     sc = robot = None
@@ -174,7 +176,15 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
             if per_h:
                 sep = np.min(np.vstack(per_h), axis=0)
                 series.update(sep_t=jt, sep=sep, d_hum=float(sc.distances.d_hum))
-                min_sep = float(sep.min()) if sep.size else None
+                done_t = next((_t(t, t0) for t, m in status if m.done), None)
+                in_episode = jt <= done_t if done_t is not None else np.ones(len(jt), bool)
+                min_sep_joints = float(sep[in_episode].min()) if in_episode.any() else None
+    # The world measures separation against the hand it holds at each physics step; the bag
+    # pairs each joint state with the hand the recorder received last, whose latency differs
+    # (under load by tens of ms, i.e. centimetres at hand speed). So the metric is the world's
+    # own episode minimum from its /diagnostics, and the recomputation is reported beside it.
+    world_min = world_min_separation(dec.get("/diagnostics", []))
+    min_sep = world_min if world_min is not None else min_sep_joints
     if sc is not None:
         series["scenario"] = sc
     if scenes:
@@ -202,6 +212,7 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
         "truncated": reader.truncated, "missing_topics": sorted(missing),
         "duration_s": duration, "contacts_scene": result["contacts_scene"],
         "separation_violations_from_joints": sep_viol_joints,
+        "min_separation_from_joints_m": min_sep_joints,
         "decisions": len(decision_times),
         "decision_time_mean_s": float(np.mean(decision_times)) if decision_times else None,
         "decision_time_max_s": float(np.max(decision_times)) if decision_times else None,
@@ -209,6 +220,23 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
     })
     return Evaluation(str(path), reader.truncated, list(reader.errors), missing, result, metrics,
                       belief, series, notes)
+
+
+def world_min_separation(diagnostics: list) -> float | None:
+    """The world's running minimum separation at the end of the episode: from its first
+    /diagnostics with nothing left on the table (the world sends one at that step), else from
+    its last; None when the bag holds no world diagnostics."""
+    values = []
+    for _, arr in diagnostics:
+        for st in arr.status:
+            if st.name == "hrc_sim/world":
+                values.append({kv.key: kv.value for kv in st.values})
+    final = next((v for v in values if v.get("remaining") == "0"), values[-1] if values else None)
+    try:
+        x = float(final["min_separation_m"]) if final else None
+    except (KeyError, ValueError):
+        return None
+    return x if x is not None and math.isfinite(x) else None
 
 
 def belief_quality(dec: dict, humans: list, t0: int, t_end: int, series: dict) -> dict:
@@ -330,6 +358,7 @@ def write_report(ev: Evaluation, out: Path) -> list[Path]:
     lines += [f"| belief: settle time median / mean [s] | {_fmt(b['settle_time_median_s'])} / "
               f"{_fmt(b['settle_time_mean_s'])} ({b['settled_reaches']} of {len(b['reaches'])} reaches) |",
               f"| separation violations recomputed from joints | {_fmt(m.get('separation_violations_from_joints'))} |",
+              f"| min separation recomputed from joints [m] | {_fmt(m.get('min_separation_from_joints_m'))} |",
               "", "Belief accuracy by reach progress (deciles): "
               + ", ".join(_fmt(x, 2) for x in b["accuracy_by_reach_decile"]), ""]
     if b["reaches"]:

@@ -86,7 +86,7 @@ class SynthBag:
         self.store = self.reg.store
         for t in ("hrc_msgs/msg/Scene", "sensor_msgs/msg/JointState", "geometry_msgs/msg/PointStamped",
                   "hrc_msgs/msg/SafetyEvent", "hrc_msgs/msg/PlannerStatus", "hrc_msgs/msg/TaskStatus",
-                  "hrc_msgs/msg/HumanGoal", "hrc_msgs/msg/GoalBelief"):
+                  "hrc_msgs/msg/HumanGoal", "hrc_msgs/msg/GoalBelief", "diagnostic_msgs/msg/DiagnosticArray"):
             self.reg.definition(t)
 
     def header(self, ms):
@@ -104,7 +104,13 @@ class SynthBag:
         self.w.write(topic, self.store.serialize_cdr(msg, typename), T0 + ms * 1_000_000)
 
 
-def write_synthetic_bag(path: Path, topics: set[str] | None = None, chunk_size: int = 64 * 1024) -> dict:
+# The world's /diagnostics (ms, remaining cans, its running minimum separation), if asked for:
+# the episode ends at 2550 ms, and the later, smaller minimum is after the episode.
+WORLD_DIAGNOSTICS = [(500, 2, 0.31), (1500, 2, 0.12), (2550, 0, 0.0987), (2900, 0, 0.01)]
+
+
+def write_synthetic_bag(path: Path, topics: set[str] | None = None, chunk_size: int = 64 * 1024,
+                        world_diagnostics: bool = False) -> dict:
     """Write the episode above; only `topics` if given. Returns facts the test needs."""
     from hrc_prm.robot import JOINT_NAMES, RobotModel
     from hrc_prm.scenario import load_scenario
@@ -167,6 +173,14 @@ def write_synthetic_bag(path: Path, topics: set[str] | None = None, chunk_size: 
         probs = [0.8 if g == best else 0.1 for g in cans]
         events.append((ms, "/human/goal_belief", "hrc_msgs/msg/GoalBelief",
                        dict(human_id="human", goal_ids=list(cans), probabilities=probs)))
+    for ms, remaining, min_sep in WORLD_DIAGNOSTICS if world_diagnostics else []:
+        kv = [mk(S, "diagnostic_msgs/msg/KeyValue", key=k, value=v) for k, v in
+              (("remaining", str(remaining)), ("min_separation_m", f"{min_sep:.4f}"))]
+        other = mk(S, "diagnostic_msgs/msg/DiagnosticStatus", name="hrc_planner/planner",
+                   values=[mk(S, "diagnostic_msgs/msg/KeyValue", key="min_separation_m", value="0.0")])
+        world = mk(S, "diagnostic_msgs/msg/DiagnosticStatus", name="hrc_sim/world", values=kv)
+        events.append((ms, "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
+                       dict(status=[other, world])))
     events.sort(key=lambda e: e[0])
     for ms, topic, typename, fields in events:
         put(topic, typename, ms, **fields)

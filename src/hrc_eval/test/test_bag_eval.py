@@ -46,6 +46,20 @@ def test_synthetic_bag_gives_the_known_answers(synth):
     assert m["algorithm"] == "despot" and m["scenario"] == "default"
 
 
+def test_min_separation_is_the_worlds_own_at_the_end_of_the_episode(tmp_path):
+    """With the world's /diagnostics in the bag, the metric is the world's running minimum at
+    the step the table was cleared (not a later one, nor another node's key); the
+    recomputation from joints and hands is reported beside it."""
+    from hrc_eval.bag_eval import evaluate_bag
+
+    facts = write_synthetic_bag(tmp_path / "diag", world_diagnostics=True)
+    m = evaluate_bag(tmp_path / "diag").metrics
+    assert m["min_separation_m"] == pytest.approx(0.0987)
+    sc, robot = facts["scenario"], facts["robot"]
+    expect = float(robot.distance_to_sphere(facts["home"], facts["near"], sc.hand_radius))
+    assert m["min_separation_from_joints_m"] == pytest.approx(expect, abs=1e-9)
+
+
 def test_metrics_have_the_runner_keys(synth):
     from hrc_eval.bag_eval import evaluate_bag
     from hrc_eval.experiments import aggregate

@@ -233,6 +233,7 @@ def make_node():
                 self.publish_diagnostics()
             if w.done and not self._done_logged:
                 self._done_logged = True
+                self.publish_diagnostics()  # the episode's final counters and minimum, on record
                 self.get_logger().info(
                     f"done: table cleared in {w.completion_time:.2f} s, by agent "
                     f"{w.cans_by_agent()}, min separation {w.min_separation:.3f} m")
