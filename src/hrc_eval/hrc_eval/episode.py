@@ -48,6 +48,7 @@ class EpisodeConfig:
     safety: bool = True              # speed and separation monitoring in the world
     safety_human_speed: float = 2.0  # K, m/s
     safety_reaction_time: float = 0.1  # T_r, s
+    retreat: bool = True             # evasive retreat from a closing hand (with safety only)
     command_timeout_s: float = 0.2   # dead-man (0 = off)
 
 
@@ -72,6 +73,7 @@ class EpisodeResult:
     protective_stops: int = 0
     speed_reductions: int = 0
     watchdog: int = 0
+    retreats: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -121,6 +123,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     from hrc_prm.scenario import can_grasp_point
     from hrc_sim.episode import step as sim_step
     from hrc_sim.human import HumanParams, humans_for_scenario
+    from hrc_sim.retreat import RetreatParams
     from hrc_sim.safety import SafetyParams
     from hrc_sim.world import World, WorldParams
 
@@ -146,6 +149,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     world = World(sc, setup.robot, WorldParams(
         safety=SafetyParams(enabled=cfg.safety, human_speed=cfg.safety_human_speed,
                             reaction_time=cfg.safety_reaction_time),
+        retreat=RetreatParams(enabled=cfg.retreat),
         command_timeout_s=cfg.command_timeout_s))
     humans = humans_for_scenario(sc, HumanParams(
         speed=cfg.human_speed, noise=cfg.human_noise, erratic_switch_prob=cfg.erratic_switch_prob,
@@ -226,4 +230,5 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
         brakes=brakes, conflicts=conflicts, decisions=len(decision_times),
         decision_times_s=decision_times, wall_time_s=time.perf_counter() - wall0,
         contacts_arm_standing=standing_contacts, protective_stops=int(se["protective_stops"]),
-        speed_reductions=int(se["speed_reductions"]), watchdog=int(se["watchdog"]))
+        speed_reductions=int(se["speed_reductions"]), watchdog=int(se["watchdog"]),
+        retreats=int(se["retreats"]))

@@ -105,6 +105,7 @@ def aggregate(results: list[dict]) -> dict:
             "protective_stops_mean": float(np.mean([r.get("protective_stops", 0) for r in rs])),
             "speed_reductions_mean": float(np.mean([r.get("speed_reductions", 0) for r in rs])),
             "watchdog": int(sum(r.get("watchdog", 0) for r in rs)),
+            "retreats_mean": float(np.mean([r.get("retreats", 0) for r in rs])),
         }
     return out
 
@@ -112,7 +113,7 @@ def aggregate(results: list[dict]) -> dict:
 def format_table(agg: dict, title: str = "") -> str:
     head = ("algorithm", "eps", "done", "time [s]", "robot cans", "contacts", "sep.viol",
             "min sep [m]", "brakes", "conflicts", "dec p50 [ms]", "dec p99 [ms]",
-            "prot. stops", "contacts arm standing")
+            "prot. stops", "retreats", "contacts arm standing")
     rows = []
     for alg, a in agg.items():
         t = (f"{a['completion_time_mean_s']:.2f} +- {a['completion_time_stderr_s']:.2f}"
@@ -124,6 +125,7 @@ def format_table(agg: dict, title: str = "") -> str:
                      f"{a['brakes_mean']:.1f}", f"{a['conflicts_mean']:.2f}",
                      f"{1e3 * a['decision_time_p50_s']:.1f}", f"{1e3 * a['decision_time_p99_s']:.1f}",
                      f"{a.get('protective_stops_mean', 0.0):.1f}",
+                     f"{a.get('retreats_mean', 0.0):.1f}",
                      str(a.get("contacts_arm_standing", 0))))
     lines = [f"| {' | '.join(head)} |", "|" + "---|" * len(head)]
     lines += [f"| {' | '.join(r)} |" for r in rows]
@@ -198,6 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="hand speed in the planner's model (default: the true speed)")
     ap.add_argument("--no-safety", action="store_true",
                     help="turn off the world's speed and separation monitoring (the planner alone)")
+    ap.add_argument("--no-retreat", action="store_true",
+                    help="turn off the world's evasive retreat from a closing hand")
     ap.add_argument("--command-timeout", type=float, default=EpisodeConfig.command_timeout_s,
                     help="world dead-man timeout, s (0 = off)")
     ap.add_argument("--safety-human-speed", type=float, default=EpisodeConfig.safety_human_speed,
@@ -232,7 +236,7 @@ def main(argv=None) -> int:
         trials_per_step=args.trials_per_step or None, time_per_step_s=args.time_per_step,
         num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
         r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, human_noise=args.human_noise,
-        cache_dir=args.cache_dir, safety=not args.no_safety,
+        cache_dir=args.cache_dir, safety=not args.no_safety, retreat=not args.no_retreat,
         command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,
         safety_reaction_time=args.safety_reaction_time, **human)
     seeds = episode_seeds(args.seed, args.episodes)
@@ -249,7 +253,8 @@ def main(argv=None) -> int:
     agg = aggregate(results)
     table = format_table(agg, f"scenario {args.scenario}, {args.episodes} episodes per algorithm, "
                               f"seed {args.seed}, human {args.human}, safety layer "
-                              f"{'off' if args.no_safety else 'on'}")
+                              f"{'off' if args.no_safety else 'on'}"
+                              f"{'' if args.no_safety or not args.no_retreat else ', no retreat'}")
     doc = {"scenario": args.scenario, "episodes_per_algorithm": args.episodes, "seed": args.seed,
            "human": args.human, "safety": not args.no_safety,
            "config": {f.name: getattr(base, f.name) for f in fields(base) if f.name not in ("algorithm", "seed")},

@@ -1,4 +1,4 @@
-# One safety-relevant event: a contact, a separation violation, a stop or slow-down, a
+# One safety-relevant event: a contact, a separation violation, a stop or slow-down, a retreat, a
 # watchdog or a rejected input.
 
 uint8 CONTACT = 0
@@ -8,6 +8,7 @@ uint8 SPEED_REDUCTION = 3
 uint8 WATCHDOG = 4
 uint8 REJECTED_INPUT = 5
 uint8 RESUME = 6
+uint8 RETREAT = 7
 
 # stamp is when the event was detected; frame_id "world".
 std_msgs/Header header

@@ -151,6 +151,14 @@ class Tracker:
                         * (np.abs(self._pos[-1] - self.q) > 1e-9))
         return np.clip(rest, -self.v_max, self.v_max)
 
+    def reference_velocity(self) -> np.ndarray:
+        """The slope of the commanded reference now (zero at its end or when idle)."""
+        t, times = self._t, self._times
+        if not self.active or len(times) < 2 or t >= times[-1]:
+            return np.zeros_like(self.q)
+        k = max(min(int(np.searchsorted(times, t, side="right")) - 1, len(times) - 2), 0)
+        return (self._pos[k + 1] - self._pos[k]) / (times[k + 1] - times[k])
+
     def step(self) -> None:
         if not self.active:  # arrived: hold exactly still
             self.v[:] = 0.0

@@ -11,10 +11,12 @@ and acceleration limits (hrc_sim.trajectory), hands are placed where the human s
 grasp point) and reports safety events: arm-hand contact, a moving arm within D_hum of a
 hand, and arm contact with the table or a can other than the one it is grasping.
 
-Two safety functions act where the trajectory is executed, independent of any planner
+Three safety functions act where the trajectory is executed, independent of any planner
 (docs/SAFETY.md): speed and separation monitoring (hrc_sim.safety: the tracked trajectory is
 time-scaled down to a protective stop when a hand is closer than the protective separation
-distance, and resumes when it is clear again) and a dead-man watchdog (no accepted command
+distance, and resumes when it is clear again), an evasive retreat (hrc_sim.retreat: a hand
+closing on the arm makes it back away along the path it came by, as long as that separates
+it from every near hand) and a dead-man watchdog (no accepted command
 for `command_timeout_s` while the arm moves: it stops within its acceleration limits). Each
 intervention is a safety event; the separation-violation and contact counts (the metrics)
 are computed as before, from the arm's actual motion.
@@ -30,6 +32,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from hrc_sim.retreat import Retreat, RetreatParams, pair_kinematics
 from hrc_sim.safety import SafetyMonitor, SafetyParams
 from hrc_sim.trajectory import Tracker, Trajectory, TrajectoryError, validate
 
@@ -41,9 +44,11 @@ SPEED_REDUCTION = 3
 WATCHDOG = 4
 REJECTED_INPUT = 5
 RESUME = 6
+RETREAT = 7
 KIND_NAMES = {CONTACT: "contact", SEPARATION_VIOLATION: "separation_violation",
               PROTECTIVE_STOP: "protective_stop", SPEED_REDUCTION: "speed_reduction",
-              WATCHDOG: "watchdog", REJECTED_INPUT: "rejected_input", RESUME: "resume"}
+              WATCHDOG: "watchdog", REJECTED_INPUT: "rejected_input", RESUME: "resume",
+              RETREAT: "retreat"}
 
 ROBOT = "robot"
 
@@ -86,6 +91,9 @@ class WorldParams:
     hand_grasp_still: float = 0.02   # m: largest hand motion during the dwell
     # Speed and separation monitoring (hrc_sim.safety); SafetyParams(enabled=False) = off.
     safety: SafetyParams = SafetyParams()
+    # Evasive retreat along the arm's own path from a closing hand (hrc_sim.retreat); acts
+    # only with the monitor enabled. RetreatParams(enabled=False) = off.
+    retreat: RetreatParams = RetreatParams()
     # Dead-man: no accepted command for this long while the arm moves -> stop (0 = off).
     command_timeout_s: float = 0.2
     # REJECTED_INPUT events: a burst of this many, then this many per second (all counted).
@@ -142,6 +150,9 @@ class World:
         self._scene_changed = True   # pybullet contacts need a fresh query
         # safety functions
         self.safety = SafetyMonitor(self.robot, self.hand_radius, self.params.safety)
+        self.retreat = Retreat(self.robot, self.home, self.params.retreat) \
+            if self.params.retreat.enabled and self.params.safety.enabled else None
+        self.deferred_commands = 0   # planner commands held back while the arm retreats
         self._hand_time: dict[str, float | None] = {h: None for h in self.hands}
         self.hand_velocities = {h: np.zeros(3) for h in self.hands}
         self._last_command: float | None = None
@@ -245,8 +256,11 @@ class World:
             if self.params.stop_on_reject:
                 self._tracker.hold()
             raise
-        self._tracker.start(traj)
         self._last_command = self.elapsed
+        if self.retreat is not None and self.retreat.active:
+            self.deferred_commands += 1  # the retreat has the arm; the next command after it
+            return traj
+        self._tracker.start(traj)
         if self.hands and self.safety.params.enabled:  # judge the new motion before it starts
             ids = list(self.hands)
             vn = self._tracker.nominal_velocity()
@@ -315,6 +329,8 @@ class World:
         if self._sync_arm():
             self._scene_changed = True
         q = self._tracker.q
+        if self.retreat is not None:
+            self.retreat.record(q)
         tcp = self.tcp_position()
         for hid, hp in self.hands.items():
             self._hand_history[hid].append(hp.copy())
@@ -354,6 +370,8 @@ class World:
         timeout = self.params.command_timeout_s
         if timeout <= 0 or self._last_command is None or self.watchdog_tripped:
             return
+        if self.retreat is not None and self.retreat.active:
+            return  # the world's own motion, not a command; it ends in a stop
         if now - self._last_command >= timeout - 1e-9 and (self._tracker.active or self.moving):
             self.watchdog_tripped = True
             self._tracker.hold()
@@ -377,6 +395,53 @@ class World:
                 now, kind, "arm", dec.agent, dec.separation,
                 f"separation {dec.separation:.3f} m, S_p {dec.required:.3f} m at speed scale "
                 f"{dec.scale:.2f}, target {dec.target:.2f}"))
+
+    def _evade(self, q, centers, ids, d) -> bool:
+        """The evasive retreat (hrc_sim.retreat); True while it drives the arm this step."""
+        R, tr = self.retreat, self._tracker
+        if R is None or not (R.active or float(np.min(d)) < R.params.distance):
+            return False
+        hv = np.array([self.hand_velocities[h] for h in ids])
+        v, clear, hand_toward = R.direction(q, centers, hv, self.hand_radius,
+                                            self.safety.geometry, self._scene_boxes())
+        if clear is None:  # no candidate direction at all: judge the hands at rest
+            a0, b0, va, vb = self.safety.geometry(q, np.zeros(6))
+            dist, _, hand_toward = pair_kinematics(a0, b0, va, vb, centers, hv)
+            clear = dist - self.safety.radii[None, :] - self.hand_radius
+        k = int(np.argmin(clear.min(axis=1)))
+        if R.active and R.can_end(clear, hand_toward):
+            R.stop(q)
+            tr.hold()
+            return False
+        if not R.active and not R.wanted(clear, hand_toward):
+            return False
+        if v is None:
+            if R.active:
+                R.stop(q, blocked=True)
+                tr.hold()
+                self._record(SafetyEvent(self.elapsed, PROTECTIVE_STOP, "arm", ids[k],
+                                         float(clear.min()), "retreat stopped: no direction "
+                                         "separates the arm from the hands"))
+            return False
+        if not R.active:
+            R.start()
+            self._record(SafetyEvent(
+                self.elapsed, RETREAT, "arm", ids[k], float(clear.min()),
+                f"hand at {float(clear.min()):.3f} m closing at "
+                f"{float(hand_toward[k].max()):.2f} m/s: retreating ({R.source})"))
+        look = R.params.lookahead
+        tr.start(Trajectory(times=np.array([look]),
+                            positions=np.clip(q + v * look, self.lower, self.upper)[None, :]))
+        return True
+
+    def _scene_boxes(self) -> np.ndarray:
+        """The table and the cans still on it, as hrc_prm obstacle boxes."""
+        from hrc_prm.robot import scene_boxes
+        if getattr(self, "_boxes_for", None) != len(self._remaining):
+            keep = [0] + [1 + i for i, c in enumerate(self.scenario.cans) if c.id in self._remaining]
+            self._boxes = scene_boxes(self.scenario)[keep]
+            self._boxes_for = len(self._remaining)
+        return self._boxes
 
     def _hand_settled(self, hid: str, g: np.ndarray) -> bool:
         """The hand stayed within D_g of g, nearly still, for the whole dwell window."""
@@ -410,7 +475,10 @@ class World:
             d = dl.min(axis=1) - self.hand_radius
         else:
             d = _per_sphere_distance(self.robot, q, centers, self.hand_radius)
-        self._monitor(q, vn, centers, ids, geo)
+        if self._evade(q, centers, ids, d):
+            self._tracker.scale = 1.0  # a separating retreat is not slowed by the monitor
+        else:
+            self._monitor(q, vn, centers, ids, geo)
         self.separation = float(d.min())
         self.min_separation = min(self.min_separation, self.separation)
         for hid, dist in zip(ids, d):
@@ -520,6 +588,7 @@ class World:
                 "protective_stops": self.counts["protective_stop"],
                 "resumes": self.counts["resume"],
                 "watchdog": self.counts["watchdog"],
+                "retreats": self.counts["retreat"],
                 "total": len(self.events),
             },
             "rejected_inputs": dict(self.rejected),
@@ -556,6 +625,8 @@ class World:
         self._tracker.q[:] = q
         self._tracker.v[:] = 0.0
         self._tracker.hold()
+        if self.retreat is not None:
+            self.retreat.reset(q)
         self._sync_arm()
         for hid, p in (hands or {}).items():
             self.set_hand(hid, p)

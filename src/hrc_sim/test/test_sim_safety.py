@@ -1,4 +1,7 @@
-"""Speed and separation monitoring and the dead-man watchdog in the world core (no DDS)."""
+"""Speed and separation monitoring and the dead-man watchdog in the world core (no DDS).
+
+The evasive retreat is off here (NO_RETREAT): these tests are about the monitor alone; the
+retreat has its own, test_sim_retreat.py."""
 import math
 
 import numpy as np
@@ -6,11 +9,13 @@ import pytest
 
 from hrc_prm.robot import JOINT_NAMES, RobotModel
 from hrc_prm.scenario import load_scenario
+from hrc_sim.retreat import RetreatParams
 from hrc_sim.safety import SafetyMonitor, SafetyParams, admissible_scale
 from hrc_sim.world import (CONTACT, PROTECTIVE_STOP, RESUME, SPEED_REDUCTION, WATCHDOG, World,
                            WorldParams)
 
 OFF = SafetyParams(enabled=False)
+NO_RETREAT = RetreatParams(enabled=False)
 FAR = np.array([2.5, 2.5, 1.5])
 
 
@@ -111,7 +116,7 @@ def test_the_metric_clearance_is_hrc_prms_arm_hand_distance(scenario, robot):
     """The monitor shares its forward kinematics with the separation metric: same numbers."""
     from hrc_sim.world import _per_sphere_distance
     rng = np.random.default_rng(0)
-    with World(scenario, params=WorldParams(command_timeout_s=0)) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT, command_timeout_s=0)) as w:
         for _ in range(20):
             q = rng.uniform(robot.joint_lower, robot.joint_upper)
             w._tracker.q[:] = q
@@ -125,10 +130,10 @@ def test_the_metric_clearance_is_hrc_prms_arm_hand_distance(scenario, robot):
 
 def test_full_speed_toward_an_approaching_hand_slows_and_stops_before_contact(scenario, robot):
     path = approach(robot)
-    with World(scenario, params=WorldParams(safety=OFF, command_timeout_s=0)) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT, safety=OFF, command_timeout_s=0)) as w:
         sweep(w, robot, path)
         assert CONTACT in kinds(w), "without the layer this sweep hits the hand"
-    with World(scenario, params=WorldParams(command_timeout_s=0)) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT, command_timeout_s=0)) as w:
         target, vs, scales = sweep(w, robot, path)
         ks = kinds(w)
         assert CONTACT not in ks and w.min_separation > 0.0
@@ -143,7 +148,7 @@ def test_full_speed_toward_an_approaching_hand_slows_and_stops_before_contact(sc
 
 
 def test_it_resumes_when_the_hand_leaves_and_reaches_the_target(scenario, robot):
-    with World(scenario, params=WorldParams(command_timeout_s=0)) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT, command_timeout_s=0)) as w:
         target, vs, scales = sweep(w, robot, approach(robot), steps=500, leave_at=2.0)
         w.run_until_settled()
         ks = kinds(w)
@@ -159,7 +164,7 @@ def test_a_slowed_motion_keeps_the_commanded_path(scenario, robot):
     q0 = robot.home.copy()
     q1 = q0 + np.array([1.2, 0.3, -0.3, 0.5, 0.25, -0.8])
     u = (q1 - q0) / np.linalg.norm(q1 - q0)
-    with World(scenario, params=WorldParams(command_timeout_s=0)) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT, command_timeout_s=0)) as w:
         w.set_hand("human", FAR)
         w.command_trajectory(list(JOINT_NAMES), [(list(q1), 2.0)])
         for _ in range(60):  # past the start-up ramp: the tracker is on its reference
@@ -181,7 +186,7 @@ def test_a_slowed_motion_keeps_the_commanded_path(scenario, robot):
 def test_hysteresis_a_stopped_arm_resumes_only_with_margin(scenario, robot):
     p = SafetyParams()
     stop_at = p.human_speed * p.reaction_time + p.human_uncertainty + p.robot_uncertainty
-    with World(scenario, params=WorldParams(command_timeout_s=0)) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT, command_timeout_s=0)) as w:
         near = hand_at_clearance(w, stop_at - 0.03)
         within = hand_at_clearance(w, stop_at + 0.5 * p.hysteresis)
         clear = hand_at_clearance(w, stop_at + 1.5 * p.hysteresis)
@@ -205,7 +210,7 @@ def test_hysteresis_a_stopped_arm_resumes_only_with_margin(scenario, robot):
 
 
 def test_a_hand_near_a_standing_arm_is_no_intervention(scenario):
-    with World(scenario, params=WorldParams()) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT)) as w:
         hand = hand_at_clearance(w, 0.1)
         for _ in range(30):
             w.set_hand("human", hand)
@@ -248,7 +253,7 @@ def full_speed(world):
 
 def test_dead_man_stops_the_arm_when_commands_stop(scenario):
     timeout = 0.2
-    with World(scenario, params=WorldParams(command_timeout_s=timeout)) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT, command_timeout_s=timeout)) as w:
         full_speed(w)
         # a long trajectory at full speed, then silence (a sender killed mid-motion)
         target = w.joint_positions
@@ -285,7 +290,7 @@ def test_dead_man_stops_the_arm_when_commands_stop(scenario):
 
 def test_a_killed_planner_stream_stops_the_arm(scenario):
     """The planner's protocol (0.3 s of path every 0.1 s), then silence."""
-    with World(scenario, params=WorldParams(command_timeout_s=0.2)) as w:
+    with World(scenario, params=WorldParams(retreat=NO_RETREAT, command_timeout_s=0.2)) as w:
         start = w.home.copy()
         start[0] = -1.9
         w.set_state(start)

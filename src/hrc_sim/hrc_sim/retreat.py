@@ -1,0 +1,234 @@
+"""Evasive retreat: with a hand closing on the arm, the arm backs away from it.
+
+Speed and separation monitoring (hrc_sim.safety) stops the arm when a hand comes closer
+than the protective separation distance; a simulated (or real) hand that does not look at
+the robot then walks into the standing arm. The retreat is the layer's answer to that: while
+a hand is within `distance` of the arm and moving toward it faster than `closing_speed`, or
+is within `keep_out` at all, the world drives the arm away from the hands, re-deciding every
+step between two joint-space directions at full speed (within the acceleration limits):
+- back along the path the arm has recorded (the path it travelled itself, so clear of the
+  table and the cans, which only ever disappear);
+- the joint velocity within the speed limits that makes the slowest-growing clearance of the
+  near hand-capsule pairs grow fastest (a linear programme over the clearances' joint-space
+  Jacobian, by finite differences), not toward the table or a can once that clearance is
+  under `scene_margin`, and not into a joint limit.
+
+A direction is allowed only if it is *separating*: the clearance of every pair within
+`distance + margin` grows, or shrinks by at most `separating_tolerance` m/s. The way back
+is preferred when it separates at half the best rate or more; with no separating direction
+the arm stops within its acceleration limits, as under the plain monitor. The retreat ends when no hand near the arm
+is closing and every hand is `margin` beyond `keep_out`; the arm then holds and the
+planner's next command takes over (commands that arrive during a retreat are not executed).
+
+Pure numpy, no rclpy: the world core and the headless runner share it. docs/SAFETY.md.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrc_sim.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class RetreatParams:
+    """Options of the evasive retreat (SI units; joint-space lengths in rad)."""
+    enabled: bool = True
+    distance: float = 0.25              # m: a closing hand within this clearance triggers
+    keep_out: float = 0.10              # m: a hand within this clearance triggers, closing or not
+    scene_margin: float = 0.05          # m: below this table/can clearance do not approach them
+    lookahead: float = 0.3              # s: each step commands the direction this far ahead
+    fd_step: float = 1e-3               # rad: finite-difference step of the gradient
+    closing_speed: float = 0.05         # m/s: hand speed toward the arm that counts as closing
+    margin: float = 0.10                # m: hands this far beyond `distance` end the retreat
+    separating_tolerance: float = 0.02  # m/s: largest shrink rate of a near clearance
+    spacing: float = 0.05               # rad: recorded path samples this far apart
+    history: int = 400                  # samples kept (at 0.05 rad: 20 rad of path)
+
+    def validated(self) -> "RetreatParams":
+        for name in ("distance", "keep_out", "closing_speed", "margin", "separating_tolerance",
+                     "spacing", "scene_margin", "lookahead", "fd_step"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"RetreatParams.{name} must be finite and >= 0, got {v!r}")
+        if self.spacing <= 0 or self.lookahead <= 0 or self.fd_step <= 0 or int(self.history) < 2:
+            raise ValueError("RetreatParams: spacing, lookahead and fd_step must be > 0 and "
+                             "history >= 2")
+        return self
+
+
+def pair_kinematics(a0, b0, va, vb, hands, hand_velocities):
+    """Per hand m and arm capsule l (arrays (M, L)): the clearance's centre distance, the
+    arm's directed speed toward the hand (largest of closest point and both end points, as
+    in S_p) and the hand's speed toward the capsule's closest point."""
+    H = np.asarray(hands, dtype=float).reshape(-1, 3)
+    Vh = np.asarray(hand_velocities, dtype=float).reshape(-1, 3)
+    Vh = np.where(np.isfinite(Vh), Vh, 0.0)
+    seg = b0 - a0
+    ss = np.maximum((seg * seg).sum(-1), 1e-18)
+    rel = H[:, None, :] - a0[None]
+    t = np.clip((rel * seg).sum(-1) / ss, 0.0, 1.0)
+    P = a0[None] + t[..., None] * seg
+    diff = H[:, None, :] - P
+    dist = np.sqrt((diff * diff).sum(-1))
+    u = diff / np.maximum(dist, 1e-12)[..., None]                  # arm -> hand
+    vP = va[None] + t[..., None] * (vb - va)[None]
+    relb = H[:, None, :] - b0[None]
+    arm_toward = np.maximum.reduce([
+        (vP * u).sum(-1),
+        (va[None] * rel).sum(-1) / np.maximum(np.sqrt((rel * rel).sum(-1)), 1e-12),
+        (vb[None] * relb).sum(-1) / np.maximum(np.sqrt((relb * relb).sum(-1)), 1e-12)])
+    hand_toward = -(Vh[:, None, :] * u).sum(-1)
+    return dist, arm_toward, hand_toward
+
+
+class Retreat:
+    """The recorded path, the choice of direction and the retreat's state for one arm."""
+
+    def __init__(self, robot, q0, params: RetreatParams | None = None):
+        self.params = (params or RetreatParams()).validated()
+        self.robot = robot
+        self.v_max = np.asarray(robot.velocity_limits, dtype=float)
+        self.lower = np.asarray(robot.joint_lower, dtype=float)
+        self.upper = np.asarray(robot.joint_upper, dtype=float)
+        self.radii = np.asarray(robot.capsule_radii, dtype=float)
+        self.path: list[np.ndarray] = [np.asarray(q0, dtype=float).copy()]
+        self.active = False
+        self.count = 0          # retreats started
+        self.blocked = 0        # retreats stopped because no direction separated
+        self.source = ""        # "path" or "gradient": the direction of the last step
+
+    # -- the path ------------------------------------------------------------------------
+    def reset(self, q) -> None:
+        """Forget the path: the arm was put at q (not driven there)."""
+        self.active = False
+        self.path = [np.asarray(q, dtype=float).copy()]
+
+    def record(self, q) -> None:
+        """Extend the path with the arm's configuration (not while retreating)."""
+        if self.active:
+            return
+        q = np.asarray(q, dtype=float)
+        if np.linalg.norm(q - self.path[-1]) >= self.params.spacing:
+            self.path.append(q.copy())
+            if len(self.path) > self.params.history:
+                del self.path[0]
+
+    def _path_direction(self, q) -> np.ndarray | None:
+        """Unit-speed joint velocity toward the recorded point behind the arm (points the arm
+        has reached are dropped); None when the path is used up."""
+        while self.path and np.max(np.abs(self.path[-1] - q)) < 1e-3:
+            if len(self.path) == 1:
+                return None
+            self.path.pop()
+        step = self.path[-1] - q
+        return step / max(float(np.max(np.abs(step) / self.v_max)), 1e-12)
+
+    # -- the clearance rates ------------------------------------------------------------
+    def _jacobians(self, q, hands, hand_radius, boxes):
+        """Clearances (M, L) of hands to capsules and their joint-space Jacobian (M, L, 6) by
+        finite differences; the scene clearance and its gradient (6,) (None without boxes)."""
+        from hrc_prm.geometry import segment_point_distance
+        h = self.params.fd_step
+        qs = np.vstack([q, q + h * np.eye(6)])
+        a, b, r = self.robot.link_capsules(qs)
+        H = np.asarray(hands, float).reshape(-1, 3)
+        C = segment_point_distance(a[:, None], b[:, None], H[None, :, None, :]) - r - hand_radius
+        J = np.moveaxis((C[1:] - C[0][None]) / h, 0, -1)
+        scene = None
+        if boxes is not None and len(boxes):
+            sd = np.asarray(self.robot.distance_to_boxes(qs, boxes), float)
+            scene = (float(sd[0]), (sd[1:] - sd[0]) / h)
+        return C[0], J, scene
+
+    def _best_rate_direction(self, q, clear, J, scene) -> np.ndarray | None:
+        """The joint velocity within the speed limits that separates fastest from the closest
+        hands (a small linear programme): it maximises the clearance rates weighted toward
+        the closest pairs, with no near pair's clearance shrinking faster than the
+        tolerance, none toward the table or a can once that clearance is under
+        `scene_margin`, and none into a joint limit. None if it gains less than 1 cm/s."""
+        from scipy.optimize import linprog
+        p = self.params
+        near = clear < p.distance + p.margin
+        if not near.any():
+            return None
+        Jn, cn = J[near], clear[near]                               # (K, 6), (K,)
+        movable = np.linalg.norm(Jn, axis=1) > 1e-6                 # the base does not move
+        if not movable.any():
+            return None
+        w = np.where(movable, np.exp(-(cn - cn[movable].min()) / 0.03), 0.0)
+        A, b = [-Jn], [np.full(len(Jn), p.separating_tolerance)]    # J_i v >= -tol
+        if scene is not None and scene[0] < p.scene_margin:
+            A.append(-scene[1][None])                               # J_s v >= 0
+            b.append([0.0])
+        lo = np.where(q - self.lower < 0.05, 0.0, -self.v_max)
+        hi = np.where(self.upper - q < 0.05, 0.0, self.v_max)
+        res = linprog(-(w @ Jn) / w.sum(), A_ub=np.vstack(A), b_ub=np.concatenate(b),
+                      bounds=list(zip(lo, hi)), method="highs")
+        if res.status != 0 or -res.fun < 0.01:
+            return None
+        return np.asarray(res.x, float)
+
+    # -- the decision --------------------------------------------------------------------
+    def wanted(self, clearance, hand_toward) -> bool:
+        """A hand within `distance` of the arm closes on it, or one is within `keep_out`."""
+        p = self.params
+        if np.any(clearance < p.keep_out):
+            return True
+        return bool(np.any((clearance < p.distance) & (hand_toward > p.closing_speed)))
+
+    def can_end(self, clearance, hand_toward) -> bool:
+        p = self.params
+        if np.any(clearance < p.keep_out + p.margin):
+            return False
+        near = clearance < p.distance + p.margin
+        return not bool(np.any(near & (hand_toward > p.closing_speed)))
+
+    def direction(self, q, hands, hand_velocities, hand_radius, geometry, boxes=None):
+        """This retreat step's joint velocity (None: no direction separates), with the pair
+        kinematics at the arm's pose: clearances (M, L) and the hands' speeds toward the arm.
+
+        A direction separates when every near pair's clearance rate (Jacobian times v) is at
+        least -`separating_tolerance`. The way back along the path is taken when it separates
+        at no less than half the best rate the linear programme finds (it is known free of
+        the scene); otherwise the programme's direction.
+        """
+        q = np.asarray(q, dtype=float)
+        p = self.params
+        clear, J, scene = self._jacobians(q, hands, hand_radius, boxes)
+        a0, b0, va, vb = geometry(q, np.zeros(6))
+        _, _, hand_toward = pair_kinematics(a0, b0, va, vb, hands, hand_velocities)
+        near = clear < p.distance + p.margin
+
+        def rate(v):
+            return float((J[near] @ v).min()) if near.any() else 0.0
+
+        best = self._best_rate_direction(q, clear, J, scene)
+        back = self._path_direction(q)
+        best_rate = rate(best) if best is not None else -np.inf
+        if back is not None and rate(back) >= -p.separating_tolerance \
+                and rate(back) >= 0.5 * best_rate:
+            self.source = "path"
+            return back, clear, hand_toward
+        if best is None or best_rate < -p.separating_tolerance:
+            return None, clear, hand_toward
+        self.source = "gradient"
+        if np.linalg.norm(self.path[-1] - q) > 1e-3:
+            self.path.append(q.copy())  # travelled: the way back from here leads through q
+        return best, clear, hand_toward
+
+    def start(self) -> None:
+        self.active = True
+        self.count += 1
+
+    def stop(self, q, blocked: bool = False) -> None:
+        """End the retreat at q; the path keeps what lies behind the arm, then q."""
+        if not self.active:
+            return
+        self.active = False
+        self.blocked += int(blocked)
+        q = np.asarray(q, dtype=float)
+        if np.linalg.norm(self.path[-1] - q) > 1e-9:
+            self.path.append(q.copy())
