@@ -206,3 +206,37 @@ def test_dead_man_stops_the_arm_when_the_command_stream_stops(ros_graph):
         assert not any(m.kind == SafetyEvent.RESUME for m in events.messages)
     finally:
         pass
+
+
+def test_the_standing_arm_backs_away_from_a_hand_that_walks_into_it(ros_graph):
+    """The evasive retreat over DDS: a hand reaching for the point where the standing arm's
+    TCP is makes the world move the arm away (a RETREAT event, no contact)."""
+    g = ros_graph
+    events = g.collect("/safety/events", SafetyEvent, qos=reliable(100))
+    joints = g.collect("/joint_states", JointState, qos=reliable(2000))
+    diag = g.collect("/diagnostics", DiagnosticArray, qos=reliable(50))
+    start_world(g, "-p", "command_timeout_s:=0.0", "-p", "max_hand_age_s:=2.0")
+    robot = RobotModel.for_scenario(load_scenario("default"))
+    tcp = np.asarray(robot.fk_ee(robot.home), float)
+    start = tcp + np.array([0.6, 0.0, 0.0])
+    stream = HandStream(g, start)
+    try:
+        joints.wait_for(count=5, timeout=10)
+        time.sleep(0.2)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 2.0:              # 0.5 m/s to the TCP, then it stays
+            s = min((time.monotonic() - t0) * 0.5 / 0.6, 1.0)
+            stream.point = start + s * (tcp - start)
+            time.sleep(0.01)
+        got = events.wait_for(lambda ms: any(m.kind == SafetyEvent.RETREAT for m in ms),
+                              timeout=5)
+        ret = next(m for m in got if m.kind == SafetyEvent.RETREAT)
+        assert ret.agent_a == "arm" and ret.agent_b == "human" and ret.distance > 0.0
+        joints.wait_for(lambda ms: np.allclose(ms[-1].velocity, 0.0), timeout=10)
+        assert not any(m.kind == SafetyEvent.CONTACT for m in events.messages), \
+            [m.detail for m in events.messages]
+        q = np.asarray(joints.messages[-1].position)
+        assert robot.distance_to_sphere(q, tcp, load_scenario("default").hand_radius) > 0.05
+        diag.wait_for(lambda ms: int(diag_values(ms).get("retreats", 0)) >= 1, timeout=5)
+    finally:
+        stream.stop()

@@ -21,6 +21,11 @@
     safety_robot_uncertainty: 0.01   # Z_r, m
     safety_hysteresis: 0.05      # m of extra separation to speed up again / resume
     safety_stale_hand_after_s: 0.1   # s; older hand samples widen S_p by K * age (0 = off)
+    # evasive retreat (docs/SAFETY.md): back away from a hand that closes on the arm
+    retreat_enabled: true
+    retreat_distance: 0.25       # m, a hand closing on the arm within this clearance triggers
+    retreat_keep_out: 0.10       # m, a hand within this clearance triggers, closing or not
+    retreat_closing_speed: 0.05  # m/s of hand speed toward the arm that counts as closing
     command_timeout_s: 0.2       # dead-man: no trajectory for this long while moving -> stop
     # input rules (stamp 0 = unstamped, accepted; see docs/SAFETY.md)
     max_stamp_future_s: 0.1      # s

@@ -38,6 +38,11 @@ SPEC = [
     Param("safety_hysteresis", float, "m of extra separation to speed up again / resume"),
     Param("safety_stale_hand_after_s", float,
           "s; an older hand sample widens S_p by K * age (0 = off)"),
+    Param("retreat_enabled", bool,
+          "evasive retreat from a closing hand (hrc_sim.retreat; needs safety_enabled)"),
+    Param("retreat_distance", float, "m; a hand closing on the arm within this clearance triggers"),
+    Param("retreat_keep_out", float, "m; a hand within this clearance triggers, closing or not"),
+    Param("retreat_closing_speed", float, "m/s of hand speed toward the arm that counts as closing"),
     Param("command_timeout_s", float,
           "dead-man: no accepted trajectory for this long while the arm moves -> stop (0 = off)"),
     Param("max_stamp_future_s", float, "reject messages stamped later than now + this, s"),
@@ -78,6 +83,7 @@ def make_node():
     from hrc_sim.episode import trace_line
     from hrc_sim.inputs import (StampChecker, StampRules, check_duration, check_hand,
                                 check_point_derivatives, stamp_seconds, workspace_box)
+    from hrc_sim.retreat import RetreatParams
     from hrc_sim.safety import SafetyParams
     from hrc_sim.world import World, WorldParams
 
@@ -97,7 +103,10 @@ def make_node():
                     human_uncertainty=p["safety_human_uncertainty"],
                     robot_uncertainty=p["safety_robot_uncertainty"],
                     hysteresis=p["safety_hysteresis"],
-                    stale_hand_after=p["safety_stale_hand_after_s"])))
+                    stale_hand_after=p["safety_stale_hand_after_s"]),
+                retreat=RetreatParams(
+                    enabled=p["retreat_enabled"], distance=p["retreat_distance"],
+                    keep_out=p["retreat_keep_out"], closing_speed=p["retreat_closing_speed"])))
             self.traj_stamps = StampChecker(StampRules(p["max_stamp_future_s"], p["max_stamp_age_s"]))
             self.hand_stamps = {h: StampChecker(StampRules(p["max_stamp_future_s"],
                                                            p["max_hand_age_s"]))
@@ -365,6 +374,9 @@ def make_node():
                         "speed_reductions": w.counts["speed_reduction"],
                         "protective_stops": w.counts["protective_stop"],
                         "resumes": w.counts["resume"],
+                        "retreats": w.counts["retreat"],
+                        "retreating": bool(w.retreat is not None and w.retreat.active),
+                        "deferred_commands": w.deferred_commands,
                         "watchdog": w.counts["watchdog"],
                         "watchdog_tripped": w.watchdog_tripped})
             return out
