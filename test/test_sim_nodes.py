@@ -58,6 +58,7 @@ def test_world_and_human_clear_the_default_table(ros_graph):
     status = g.collect("/task_status", TaskStatus, qos=reliable(10, transient_local=True))
     goals = g.collect("/human/true_goal", HumanGoal, qos=reliable(50, transient_local=True))
     joints = g.collect("/joint_states", JointState, qos=reliable(10))
+    events = g.collect("/safety/events", SafetyEvent, qos=reliable(100))
     scene = g.collect("/scene", Scene, qos=reliable(1, transient_local=True))
     start_world(g)
     g.start("human", [g.exe("hrc_sim", "human"), "--ros-args", "-p", "scenario:=default",
@@ -75,8 +76,11 @@ def test_world_and_human_clear_the_default_table(ros_graph):
     # after carrying the last can to the drop-off the human has nothing left to do
     goals.wait_for(lambda ms: ms[-1].phase == HumanGoal.IDLE and ms[-1].goal_id == "", timeout=10)
     home = RobotModel().home
-    assert all(np.allclose(m.position, home, atol=1e-9) for m in joints.messages), \
-        "the idle arm holds its home pose"
+    moved = not all(np.allclose(m.position, home, atol=1e-9) for m in joints.messages)
+    kinds = {m.kind for m in events.messages}
+    # the idle arm holds its home pose, unless it backed away from a (fast) hand
+    assert not moved or SafetyEvent.RETREAT in kinds, "the idle arm moved on its own"
+    assert SafetyEvent.CONTACT not in kinds
 
 
 def test_two_humans_each_on_their_own_topics(ros_graph):
