@@ -8,10 +8,10 @@ is within `keep_out` at all, the world drives the arm away from the hands, re-de
 step between two joint-space directions at full speed (within the acceleration limits):
 - back along the path the arm has recorded (the path it travelled itself, so clear of the
   table and the cans, which only ever disappear);
-- the joint velocity within the speed limits that makes the slowest-growing clearance of the
-  near hand-capsule pairs grow fastest (a linear programme over the clearances' joint-space
-  Jacobian, by finite differences), not toward the table or a can once that clearance is
-  under `scene_margin`, and not into a joint limit.
+- up the gradient of the near hand-capsule clearances (weighted toward the closest pairs;
+  joint-space Jacobian by finite differences), projected so that no near clearance
+  shrinks, nor the table's or a can's once it is under `scene_margin`, at full speed and
+  with joints at their limits held.
 
 A direction is allowed only if it is *separating*: the clearance of every pair within
 `distance + margin` grows, or shrinks by at most `separating_tolerance` m/s. The way back
@@ -144,12 +144,12 @@ class Retreat:
         return C[0], J, scene
 
     def _best_rate_direction(self, q, clear, J, scene) -> np.ndarray | None:
-        """The joint velocity within the speed limits that separates fastest from the closest
-        hands (a small linear programme): it maximises the clearance rates weighted toward
-        the closest pairs, with no near pair's clearance shrinking faster than the
-        tolerance, none toward the table or a can once that clearance is under
-        `scene_margin`, and none into a joint limit. None if it gains less than 1 cm/s."""
-        from scipy.optimize import linprog
+        """A joint velocity within the speed limits that separates from the closest hands:
+        the clearance gradient weighted toward the closest pairs, projected (an active set of
+        at most a few rows) until no near pair's clearance, nor the scene clearance once it
+        is under `scene_margin`, shrinks, and with no joint driven into its limit. None if it
+        gains less than 1 cm/s. (A linear programme finds a slightly better direction but
+        costs 5-10 ms a step, against 0.2 ms for this.)"""
         p = self.params
         near = clear < p.distance + p.margin
         if not near.any():
@@ -159,17 +159,31 @@ class Retreat:
         if not movable.any():
             return None
         w = np.where(movable, np.exp(-(cn - cn[movable].min()) / 0.03), 0.0)
-        A, b = [-Jn], [np.full(len(Jn), p.separating_tolerance)]    # J_i v >= -tol
+        goal = (w @ Jn) / w.sum()
+        rows = [Jn[movable]]
         if scene is not None and scene[0] < p.scene_margin:
-            A.append(-scene[1][None])                               # J_s v >= 0
-            b.append([0.0])
-        lo = np.where(q - self.lower < 0.05, 0.0, -self.v_max)
-        hi = np.where(self.upper - q < 0.05, 0.0, self.v_max)
-        res = linprog(-(w @ Jn) / w.sum(), A_ub=np.vstack(A), b_ub=np.concatenate(b),
-                      bounds=list(zip(lo, hi)), method="highs")
-        if res.status != 0 or -res.fun < 0.01:
+            rows.append(scene[1][None])
+        A = np.vstack(rows)
+        free = ~(((q - self.lower) < 0.05) | ((self.upper - q) < 0.05))
+        A, g = A * free, goal * free      # joints at a limit are held (either way: simple)
+        active: list[int] = []
+        v = g.copy()
+        for _ in range(8):                # project out the most violated constraint
+            r = A @ v
+            k = int(np.argmin(r))
+            if r[k] >= -1e-9 * max(1.0, float(np.linalg.norm(v))):
+                break
+            active.append(k)
+            B = A[sorted(set(active))]
+            # v = g projected onto {B v = 0}: the least change that holds the active rows
+            v = g - B.T @ np.linalg.lstsq(B @ B.T, B @ g, rcond=None)[0]
+        else:
             return None
-        return np.asarray(res.x, float)
+        scale = float(np.max(np.abs(v) / self.v_max))
+        if scale < 1e-12:
+            return None
+        v = v / scale
+        return v if float(goal @ v) >= 0.01 else None
 
     # -- the decision --------------------------------------------------------------------
     def wanted(self, clearance, hand_toward) -> bool:
