@@ -8,6 +8,7 @@ from hrc_prm.robot import JOINT_NAMES, RobotModel
 from hrc_prm.scenario import can_grasp_point, load_scenario
 from hrc_sim.episode import run_episode
 from hrc_sim.human import HumanParams
+from hrc_sim.retreat import RetreatParams
 from hrc_sim.trajectory import TrajectoryError
 from hrc_sim.safety import SafetyParams
 from hrc_sim.world import CONTACT, REJECTED_INPUT, SEPARATION_VIOLATION, World, WorldParams
@@ -203,13 +204,16 @@ def test_a_hand_takes_a_can_only_when_it_rests_there(scenario, world):
     assert ("can_4", "human") in world.taken
 
 
-def test_standing_arm_near_a_hand_is_not_a_violation(world):
-    tcp = world.tcp_position()
-    world.set_hand("human", tcp + np.array([0.0, 0.0, 0.15]))
-    for _ in range(20):
-        world.step()
-    assert world.separation < world.d_hum
-    assert world.counts["separation_violation"] == 0
+def test_standing_arm_near_a_hand_is_not_a_violation(scenario):
+    # the metric's definition, so without the retreat (which would move the arm away)
+    with World(scenario, params=WorldParams(command_timeout_s=0.0,
+                                            retreat=RetreatParams(enabled=False))) as world:
+        tcp = world.tcp_position()
+        world.set_hand("human", tcp + np.array([0.0, 0.0, 0.15]))
+        for _ in range(20):
+            world.step()
+        assert world.separation < world.d_hum
+        assert world.counts["separation_violation"] == 0
 
 
 def test_arm_into_the_table_is_a_contact_event(world):
