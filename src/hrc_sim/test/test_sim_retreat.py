@@ -6,24 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from hrc_prm.robot import JOINT_NAMES, RobotModel
-from hrc_prm.scenario import load_scenario
+from hrc_prm.robot import JOINT_NAMES
 from hrc_sim.retreat import Retreat, RetreatParams
 from hrc_sim.safety import SafetyMonitor
 from hrc_sim.world import CONTACT, RETREAT, World, WorldParams
 
 NO_RETREAT = RetreatParams(enabled=False)
 FAR = np.array([2.5, 2.5, 1.5])
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    return load_scenario("default")
-
-
-@pytest.fixture(scope="module")
-def robot(scenario):
-    return RobotModel.for_scenario(scenario)
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hrc_prm.robot import JOINT_NAMES, RobotModel
-from hrc_prm.scenario import load_scenario
+from hrc_prm.robot import JOINT_NAMES
 from hrc_sim.retreat import RetreatParams
 from hrc_sim.safety import SafetyMonitor, SafetyParams, admissible_scale
 from hrc_sim.world import (CONTACT, PROTECTIVE_STOP, RESUME, SPEED_REDUCTION, WATCHDOG, World,
@@ -17,16 +16,6 @@ from hrc_sim.world import (CONTACT, PROTECTIVE_STOP, RESUME, SPEED_REDUCTION, WA
 OFF = SafetyParams(enabled=False)
 NO_RETREAT = RetreatParams(enabled=False)
 FAR = np.array([2.5, 2.5, 1.5])
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    return load_scenario("default")
-
-
-@pytest.fixture(scope="module")
-def robot(scenario):
-    return RobotModel.for_scenario(scenario)
 
 
 def kinds(world):

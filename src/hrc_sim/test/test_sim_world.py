@@ -16,11 +16,6 @@ from hrc_sim.world import CONTACT, REJECTED_INPUT, SEPARATION_VIOLATION, World, 
 FAST = HumanParams(speed=1.5, noise=0.01, linger=0.2, drop_pause=0.05)
 
 
-@pytest.fixture(scope="module")
-def scenario():
-    return load_scenario("default")
-
-
 @pytest.fixture
 def world(scenario):
     # scripted single trajectories (no command stream): the dead-man is off here; the
