@@ -6,6 +6,7 @@ import math
 import subprocess
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from hrc_msgs.msg import PlannerStatus, TaskStatus
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -234,3 +235,77 @@ def test_planner_watchdogs_and_input_checks_with_scripted_inputs(ros_graph):
     finally:
         stop.set()
         feeder.join(timeout=5)
+
+
+def test_watchdogs_age_inputs_in_sim_time_under_use_sim_time(ros_graph):
+    """A bag replayed at a quarter of its speed: /clock runs at 0.25 x wall time and inputs
+    come every 0.2 s of wall time (0.05 s of sim time). With use_sim_time the watchdogs age
+    them on the node's clock, so the planner plans; on wall time the 0.1 s hand timeout would
+    call them stale and it would brake."""
+    import threading
+    import time
+
+    from geometry_msgs.msg import PointStamped
+    from hrc_msgs.msg import GoalBelief, Scene, SceneObject
+    from rosgraph_msgs.msg import Clock
+
+    g = ros_graph
+    sc = load_scenario("default")
+    robot = RobotModel.for_scenario(sc)
+    status = g.collect("/planner/status", PlannerStatus, qos=reliable(500))
+    pub_clock = g.publisher("/clock", Clock, qos=reliable(10))
+    pub_js = g.publisher("/joint_states", JointState, qos=reliable(10))
+    pub_hand = g.publisher("/human/hand", PointStamped, qos=reliable(10))
+    pub_belief = g.publisher("/human/goal_belief", GoalBelief, qos=reliable(10))
+    pub_scene = g.publisher("/scene", Scene, qos=reliable(1, transient_local=True))
+    cans = [c.id for c in sc.cans]
+    scene = Scene(scenario=sc.name)
+    scene.header.frame_id = "world"
+    for c in sc.cans:
+        o = SceneObject(id=c.id, radius=float(c.radius), height=float(c.height))
+        o.position.x, o.position.y, o.position.z = (float(v) for v in c.position)
+        scene.objects.append(o)
+    stop = threading.Event()
+    sim = {"t": 1000.0}
+
+    def stamp():
+        t = sim["t"]
+        return Time(sec=int(t), nanosec=int(round((t % 1) * 1e9)) % 1_000_000_000)
+
+    def clock():
+        t0 = time.monotonic()
+        while not stop.is_set():
+            sim["t"] = 1000.0 + 0.25 * (time.monotonic() - t0)
+            pub_clock.publish(Clock(clock=stamp()))
+            time.sleep(0.005)
+
+    def feed():
+        while not stop.is_set():
+            now = stamp()
+            js = JointState(name=list(JOINT_NAMES), position=[float(x) for x in robot.home],
+                            velocity=[0.0] * 6)
+            js.header.stamp = now
+            pub_js.publish(js)
+            h = PointStamped()
+            h.header.stamp, h.header.frame_id = now, "world"
+            h.point.x, h.point.y, h.point.z = (float(v) for v in sc.humans[0].start)
+            pub_hand.publish(h)
+            b = GoalBelief(human_id="human", goal_ids=cans, probabilities=[1.0 / len(cans)] * len(cans))
+            b.header.stamp, b.header.frame_id = now, "world"
+            pub_belief.publish(b)
+            time.sleep(0.2)
+
+    threads = [threading.Thread(target=f, daemon=True) for f in (clock, feed)]
+    for th in threads:
+        th.start()
+    try:
+        pub_scene.publish(scene)
+        start_planner(g, "-p", "use_sim_time:=true")
+        got = status.wait_for(lambda ms: sum(m.action != "brake" for m in ms) >= 8, timeout=60)
+        first = next(i for i, m in enumerate(got) if m.action != "brake")
+        stale = [m.reason for m in got[first:] if "stale" in m.reason]   # once inputs flow
+        assert not stale, stale[:3]
+    finally:
+        stop.set()
+        for th in threads:
+            th.join(2.0)

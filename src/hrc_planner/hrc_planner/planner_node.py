@@ -200,7 +200,9 @@ def main(argv=None) -> int:
             self.box = inputs.workspace_box(self.scenario.table.center, self.scenario.table.size,
                                             p["workspace_margin_m"], p["workspace_height_m"])
             self.can_positions = {c.id: np.asarray(c.position, float) for c in self.scenario.cans}
-            # Watchdogs on the age of the last valid message (node monotonic time).
+            # Watchdogs on the age of the last valid message: monotonic wall time, or the node's
+            # clock under use_sim_time (a bag replayed at another rate ages inputs in sim time).
+            self._sim_time = bool(self.get_parameter("use_sim_time").value)
             self.dogs = {"joint_state": inputs.Watchdog("joint_state", p["joint_timeout_s"])}
             for h in self.human_ids:
                 self.dogs[f"hand.{h}"] = inputs.Watchdog(f"hand.{h}", p["hand_timeout_s"])
@@ -258,6 +260,10 @@ def main(argv=None) -> int:
         def now_s(self):
             return self.get_clock().now().nanoseconds * 1e-9
 
+        def watch_now(self):
+            """The watchdogs' clock: the node's clock under use_sim_time, else monotonic."""
+            return self.now_s() if self._sim_time else time.monotonic()
+
         @staticmethod
         def stamp_s(stamp):
             return stamp.sec + 1e-9 * stamp.nanosec
@@ -274,10 +280,10 @@ def main(argv=None) -> int:
             t = self.stamp_s(msg.header.stamp)
             self.q, self.qdot = res.q, res.qdot
             self.joint_stamp = t
-            self.dogs["joint_state"].feed(time.monotonic())
+            self.dogs["joint_state"].feed(self.watch_now())
             if self._brake_pending and not self._braking:
                 with self._cmd_lock:
-                    reason = self.stale_reason(time.monotonic())
+                    reason = self.stale_reason(self.watch_now())
                     if reason:
                         self.brake(reason)
                     else:
@@ -298,7 +304,7 @@ def main(argv=None) -> int:
                 self.hand_vel[h] = 0.7 * self.hand_vel[h] + 0.3 * (pt - last) / (stamp - t_last)
             self.hands[h] = pt
             self.hand_stamp[h] = stamp
-            self.dogs[f"hand.{h}"].feed(time.monotonic())
+            self.dogs[f"hand.{h}"].feed(self.watch_now())
 
         def on_belief(self, h, msg):
             reason, detail, b = inputs.check_belief(
@@ -309,7 +315,7 @@ def main(argv=None) -> int:
                 self.rejections.reject("goal_belief", reason, f"{h}: {detail}")
                 return
             self.beliefs[h] = b
-            self.dogs[f"belief.{h}"].feed(time.monotonic())
+            self.dogs[f"belief.{h}"].feed(self.watch_now())
 
         def on_scene(self, msg):
             objs = [inputs.SceneObjectIn(o.id, (o.position.x, o.position.y, o.position.z),
@@ -352,7 +358,7 @@ def main(argv=None) -> int:
             """Every watchdog_period_s, also while a decision is being made: brake at once
             when an input is stale."""
             with self._cmd_lock:
-                reason = self.stale_reason(time.monotonic())
+                reason = self.stale_reason(self.watch_now())
                 if reason and not self._braking and not self._brake_pending:
                     self.counters["watchdog_brakes"] += 1
                     self.brake(reason)
@@ -436,7 +442,7 @@ def main(argv=None) -> int:
 
         def _tick(self):
             with self._cmd_lock:
-                reason = self.stale_reason(time.monotonic())
+                reason = self.stale_reason(self.watch_now())
                 if reason:
                     self.brake(reason)
                     return
@@ -452,7 +458,7 @@ def main(argv=None) -> int:
             if dec.kind == "brake":
                 self.counters["brakes"] += 1
             with self._cmd_lock:
-                reason = self.stale_reason(time.monotonic())
+                reason = self.stale_reason(self.watch_now())
                 if reason:      # an input went stale while deciding: the decision is void
                     self.brake(reason)
                     return
@@ -498,7 +504,7 @@ def main(argv=None) -> int:
             arr.header.stamp = self.get_clock().now().to_msg()
             st = DiagnosticStatus(name="hrc_planner/planner", hardware_id="ur5e")
             rej = self.rejections
-            now = time.monotonic()
+            now = self.watch_now()
             stale = [n for n, d in self.dogs.items() if d.is_stale(now)]
             st.level = DiagnosticStatus.WARN if rej.rejected_total or stale else DiagnosticStatus.OK
             st.message = (f"stale: {', '.join(stale)}" if stale else
