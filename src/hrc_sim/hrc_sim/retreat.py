@@ -3,8 +3,8 @@
 Speed and separation monitoring (hrc_sim.safety) stops the arm when a hand comes closer
 than the protective separation distance; a simulated (or real) hand that does not look at
 the robot then walks into the standing arm. The retreat is the layer's answer to that: while
-a hand is within `distance` of the arm and moving toward it faster than `closing_speed`, or
-is within `keep_out` at all, the world drives the arm away from the hands, re-deciding every
+a hand is within `distance` of the arm (or, for a fast hand, within its closing speed times
+`lead_time`) and moving toward it faster than `closing_speed`, or is within `keep_out` at all, the world drives the arm away from the hands, re-deciding every
 step between two joint-space directions at full speed (within the acceleration limits):
 - back along the path the arm has recorded (the path it travelled itself, so clear of the
   table and the cans, which only ever disappear);
@@ -37,6 +37,7 @@ class RetreatParams:
     """Options of the evasive retreat (SI units; joint-space lengths in rad)."""
     enabled: bool = True
     distance: float = 0.25              # m: a closing hand within this clearance triggers
+    lead_time: float = 0.3              # s: ... or within its closing speed times this
     keep_out: float = 0.10              # m: a hand within this clearance triggers, closing or not
     scene_margin: float = 0.05          # m: below this table/can clearance do not approach them
     lookahead: float = 0.3              # s: each step commands the direction this far ahead
@@ -48,7 +49,7 @@ class RetreatParams:
     history: int = 400                  # samples kept (at 0.05 rad: 20 rad of path)
 
     def validated(self) -> "RetreatParams":
-        for name in ("distance", "keep_out", "closing_speed", "margin", "separating_tolerance",
+        for name in ("distance", "lead_time", "keep_out", "closing_speed", "margin", "separating_tolerance",
                      "spacing", "scene_margin", "lookahead", "fd_step"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -186,18 +187,23 @@ class Retreat:
         return v if float(goal @ v) >= 0.01 else None
 
     # -- the decision --------------------------------------------------------------------
+    def reach(self, hand_toward):
+        """The trigger distance per pair: `distance`, or more for a fast hand (its closing
+        speed times `lead_time`: the arm needs time to get going)."""
+        return np.maximum(self.params.distance, np.maximum(hand_toward, 0.0) * self.params.lead_time)
+
     def wanted(self, clearance, hand_toward) -> bool:
-        """A hand within `distance` of the arm closes on it, or one is within `keep_out`."""
+        """A hand within reach of the arm closes on it, or one is within `keep_out`."""
         p = self.params
         if np.any(clearance < p.keep_out):
             return True
-        return bool(np.any((clearance < p.distance) & (hand_toward > p.closing_speed)))
+        return bool(np.any((clearance < self.reach(hand_toward)) & (hand_toward > p.closing_speed)))
 
     def can_end(self, clearance, hand_toward) -> bool:
         p = self.params
         if np.any(clearance < p.keep_out + p.margin):
             return False
-        near = clearance < p.distance + p.margin
+        near = clearance < self.reach(hand_toward) + p.margin
         return not bool(np.any(near & (hand_toward > p.closing_speed)))
 
     def direction(self, q, hands, hand_velocities, hand_radius, geometry, boxes=None):

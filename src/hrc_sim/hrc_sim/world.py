@@ -399,9 +399,12 @@ class World:
     def _evade(self, q, centers, ids, d) -> bool:
         """The evasive retreat (hrc_sim.retreat); True while it drives the arm this step."""
         R, tr = self.retreat, self._tracker
-        if R is None or not (R.active or float(np.min(d)) < R.params.distance):
+        if R is None:
             return False
         hv = np.array([self.hand_velocities[h] for h in ids])
+        speed = np.linalg.norm(np.where(np.isfinite(hv), hv, 0.0), axis=1)
+        if not R.active and not np.any(d < np.maximum(R.params.distance, speed * R.params.lead_time)):
+            return False
         v, clear, hand_toward = R.direction(q, centers, hv, self.hand_radius,
                                             self.safety.geometry, self._scene_boxes())
         if clear is None:  # no candidate direction at all: judge the hands at rest

@@ -161,3 +161,15 @@ def test_the_path_is_recorded_at_its_spacing_and_kept_behind_the_arm(robot):
     assert np.allclose(r.path[-1], q + 0.001) and not r.active
     with pytest.raises(ValueError):
         RetreatParams(distance=math.nan).validated()
+
+
+def test_a_fast_hand_triggers_the_retreat_farther_away(robot):
+    """The arm needs time to get going: a hand closing at 2 m/s counts from its closing speed
+    times lead_time (0.6 m), a 0.5 m/s one from `distance` (0.25 m)."""
+    r = Retreat(robot, robot.home)
+    clear = np.array([[0.5]])
+    assert r.wanted(clear, np.array([[2.0]])) and not r.can_end(clear, np.array([[2.0]]))
+    assert not r.wanted(clear, np.array([[0.5]])) and r.can_end(clear, np.array([[0.5]]))
+    assert r.wanted(np.array([[0.2]]), np.array([[0.5]]))
+    assert not r.wanted(np.array([[0.2]]), np.array([[-0.5]])), "a hand moving away"
+    assert r.wanted(np.array([[0.05]]), np.array([[0.0]])), "within keep_out, closing or not"
