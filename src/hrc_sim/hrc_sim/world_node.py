@@ -41,6 +41,8 @@ SPEC = [
     Param("retreat_enabled", bool,
           "evasive retreat from a closing hand (hrc_sim.retreat; needs safety_enabled)"),
     Param("retreat_distance", float, "m; a hand closing on the arm within this clearance triggers"),
+    Param("retreat_lead_time", float,
+          "s; a fast hand triggers within its closing speed times this, if beyond retreat_distance"),
     Param("retreat_keep_out", float, "m; a hand within this clearance triggers, closing or not"),
     Param("retreat_closing_speed", float, "m/s of hand speed toward the arm that counts as closing"),
     Param("command_timeout_s", float,
@@ -106,6 +108,7 @@ def make_node():
                     stale_hand_after=p["safety_stale_hand_after_s"]),
                 retreat=RetreatParams(
                     enabled=p["retreat_enabled"], distance=p["retreat_distance"],
+                    lead_time=p["retreat_lead_time"],
                     keep_out=p["retreat_keep_out"], closing_speed=p["retreat_closing_speed"])))
             self.traj_stamps = StampChecker(StampRules(p["max_stamp_future_s"], p["max_stamp_age_s"]))
             self.hand_stamps = {h: StampChecker(StampRules(p["max_stamp_future_s"],
