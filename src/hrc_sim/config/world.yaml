@@ -24,7 +24,7 @@
     # evasive retreat (docs/SAFETY.md): back away from a hand that closes on the arm
     retreat_enabled: true
     retreat_distance: 0.25       # m, a hand closing on the arm within this clearance triggers
-    retreat_lead_time: 0.3       # s, a fast hand triggers within closing speed x this (if farther)
+    retreat_lead_time: 0.6       # s, a hand triggers within its closing speed x this (if farther)
     retreat_keep_out: 0.10       # m, a hand within this clearance triggers, closing or not
     retreat_closing_speed: 0.05  # m/s of hand speed toward the arm that counts as closing
     command_timeout_s: 0.2       # dead-man: no trajectory for this long while moving -> stop

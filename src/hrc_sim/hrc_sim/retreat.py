@@ -37,7 +37,7 @@ class RetreatParams:
     """Options of the evasive retreat (SI units; joint-space lengths in rad)."""
     enabled: bool = True
     distance: float = 0.25              # m: a closing hand within this clearance triggers
-    lead_time: float = 0.3              # s: ... or within its closing speed times this
+    lead_time: float = 0.6              # s: ... or within its closing speed times this
     keep_out: float = 0.10              # m: a hand within this clearance triggers, closing or not
     scene_margin: float = 0.05          # m: below this table/can clearance do not approach them
     lookahead: float = 0.3              # s: each step commands the direction this far ahead

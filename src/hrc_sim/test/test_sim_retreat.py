@@ -165,7 +165,7 @@ def test_the_path_is_recorded_at_its_spacing_and_kept_behind_the_arm(robot):
 
 def test_a_fast_hand_triggers_the_retreat_farther_away(robot):
     """The arm needs time to get going: a hand closing at 2 m/s counts from its closing speed
-    times lead_time (0.6 m), a 0.5 m/s one from `distance` (0.25 m)."""
+    times lead_time (1.2 m), a 0.5 m/s one from 0.3 m (more than `distance`, 0.25 m)."""
     r = Retreat(robot, robot.home)
     clear = np.array([[0.5]])
     assert r.wanted(clear, np.array([[2.0]])) and not r.can_end(clear, np.array([[2.0]]))
