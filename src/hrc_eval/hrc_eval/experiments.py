@@ -180,6 +180,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--r-hum", type=float, default=EpisodeConfig.r_hum, help="R_hum of the planner's model")
     ap.add_argument("--d-hum-margin", type=float, default=EpisodeConfig.d_hum_margin,
                     help="m added to D_hum in the planner's model")
+    ap.add_argument("--shield-relative", action="store_true",
+                    help="DESPOT's shield blocks a move near a hand only if it ends nearer the hand "
+                         "than braking would (default: nearer than the arm is now)")
+    ap.add_argument("--no-default-fallback", action="store_true",
+                    help="DESPOT returns its best root action even when the default policy's "
+                         "root value is higher")
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
     ap.add_argument("--human-speed", "--hand-speed", dest="human_speed", type=float, default=None,
@@ -231,7 +237,8 @@ def main(argv=None) -> int:
         scenario=args.scenario, max_time_s=args.max_time,
         trials_per_step=args.trials_per_step or None, time_per_step_s=args.time_per_step,
         num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
-        r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, human_noise=args.human_noise,
+        r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, shield_relative=args.shield_relative,
+        default_fallback=not args.no_default_fallback, human_noise=args.human_noise,
         cache_dir=args.cache_dir, safety=not args.no_safety,
         command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,
         safety_reaction_time=args.safety_reaction_time, **human)

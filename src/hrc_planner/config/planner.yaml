@@ -9,6 +9,8 @@
     num_scenarios: 48
     search_depth: 40
     pruning: 0.0
+    default_fallback: true
+    shield_relative: false
     num_particles: 500
     discount: 0.98
     r_goal: 100.0

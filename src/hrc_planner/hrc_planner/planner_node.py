@@ -41,6 +41,10 @@ PARAMS = {
     "num_scenarios": (int, "DESPOT scenarios K"),
     "search_depth": (int, "DESPOT search depth (steps)"),
     "pruning": (float, "DESPOT pruning constant lambda"),
+    "default_fallback": (bool, "DESPOT returns the default policy's action when its root value beats every "
+                               "searched action's (false: the best searched action)"),
+    "shield_relative": (bool, "DESPOT's shield blocks a move within D_far of a hand only if it ends nearer "
+                              "the hand than braking would (false: nearer than the arm is now)"),
     "num_particles": (int, "particles drawn from the goal belief each step"),
     "discount": (float, "discount factor gamma"),
     "r_goal": (float, "R_goal: reward for taking a can"),
@@ -130,11 +134,12 @@ def build_planner(p: dict, log=print):
                      rewards=Rewards(goal=p["r_goal"], obstacle=p["r_obs"], human=p["r_hum"],
                                      brake=p["r_sb"], time=p["r_t"]))
     model = HrcModel(RoadmapArrays.from_roadmap(roadmap, robot, sc),
-                     [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp)
+                     [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
+                     shield_relative=bool(p["shield_relative"]))
     planner = make_planner(
         p["algorithm"], model, roadmap,
         config=DespotConfig(num_scenarios=p["num_scenarios"], search_depth=p["search_depth"],
-                            pruning=p["pruning"]),
+                            pruning=p["pruning"], default_fallback=bool(p["default_fallback"])),
         time_budget=p["time_budget_s"] or None, max_trials=p["trials_per_step"] or None,
         num_particles=p["num_particles"], seed=p["seed"], lookahead_steps=p["lookahead_steps"])
     return sc, robot, roadmap, model, planner

@@ -175,3 +175,44 @@ def test_lazy_rollouts_keep_bounds_valid_and_same_root_choice_set():
         assert res.stats.root_lower <= res.stats.root_upper
         for v in range(len(solver.v_L)):
             assert solver.v_L[v] <= solver.v_U[v] + 1e-9
+
+
+class _OverratedRoot:
+    """One step, two actions: action 1 pays 1, action 0 nothing; the leaf estimate says
+    10 at the root and 0 after a step (an estimate, not a bound, like HrcModel.race_value)."""
+
+    num_actions = 2
+    discount = 0.95
+    batched_actions = False
+    obs_probability = None
+    rollout = None
+
+    def step(self, states, action, randoms):
+        k = len(states)
+        return states + 1, np.full(k, float(action)), np.zeros(k, np.int64), np.ones(k, bool)
+
+    def lower_bound(self, states):
+        return np.where(states[:, 0] == 0, 10.0, 0.0)
+
+    def upper_bound(self, states):
+        return np.where(states[:, 0] == 0, 20.0, 0.0)
+
+    def default_action(self, states, depth=0, groups=None):
+        return np.zeros(len(states), np.int64)
+
+    def legal_actions(self, state=None):
+        return range(2)
+
+    def initial_belief(self, rng, n):
+        return np.zeros((n, 1))
+
+
+def test_default_fallback_off_returns_the_best_root_action():
+    model = _OverratedRoot()
+    belief = model.initial_belief(None, 4)
+    on = Despot(model, DespotConfig(num_scenarios=4, search_depth=3)).search(
+        belief, np.random.default_rng(0), max_trials=5)
+    assert on.action == 0 and on.stats.used_default       # both root values below 10
+    off = Despot(model, DespotConfig(num_scenarios=4, search_depth=3, default_fallback=False)).search(
+        belief, np.random.default_rng(0), max_trials=5)
+    assert off.action == 1 and not off.stats.used_default

@@ -240,3 +240,49 @@ def test_a_race_the_arm_loses_delays_the_rest_of_its_plan_in_the_leaf_value():
     a = m.race_value(far)
     m.lost_race_waits = True
     assert np.allclose(m.race_value(far), a)
+
+
+def slow_model(**kw):
+    """The line roadmap with acceleration limits (0.1 of full speed per step): from rest
+    the arm covers less in a step than the hand does."""
+    base = line_roadmap()
+    rm = RoadmapArrays(base.nodes, base.ee, base.dist, base.next_hop, base.goal_nodes,
+                       base.goal_points, base.vmax, base.cap_a, base.cap_b, base.cap_r,
+                       base.clearance, acceleration_limits=base.vmax)
+    return HrcModel(rm, ((5.0, 5.0, 0.9),), ((5.0, 6.0, 0.9),), ModelParams(), shield=True, **kw)
+
+
+def test_the_relative_shield_lets_a_standing_arm_step_aside_from_an_approaching_hand():
+    # Against `now` every move looks like an approach while the hand walks toward the arm.
+    m = slow_model()
+    # Arm at rest at node 5 (x = 1.0), the hand at x = 0.55 walking toward can 0 (x = 0.8).
+    x = particles(m, n=4, node=5, hand=(0.55, 0.0, 0.95), goal=0)
+    now = m.min_hand_distance(x)
+    assert np.all((now > m.p.d_hum + 0.03) & (now < m.p.d_far))
+    away = np.full(len(x), 1)                              # can 1 at node 10: away from the hand
+    toward = np.full(len(x), 0)
+    assert np.all(m.shield_filter(x, away) == m.brake_action)       # nearer than now: blocked
+    m.shield_relative = True
+    x1, _, _, _ = m.step(x, away, np.full(len(x), 0.5))
+    assert not m.last_blocked.any()
+    braked, _, _, _ = m.step(x, np.full(len(x), m.brake_action), np.full(len(x), 0.5))
+    assert np.all(m.min_hand_distance(x1) > m.min_hand_distance(braked))
+    assert np.all(m.shield_filter(x, away) == 1)
+    assert np.all(m.shield_filter(x, toward) == m.brake_action)     # toward the hand: still SB
+
+
+def test_the_relative_shield_lets_an_arm_just_outside_d_hum_back_away():
+    m = slow_model()
+    # Arm at rest at node 5 (x = 1.0); a hand resting (grasping) 0.215 m from it, inside
+    # the band D_hum .. D_hum + 3 cm where the plain shield allows no motion at all.
+    x = m.make_particles(np.random.default_rng(0), 4, (5, 5, 0.0), [np.array([0.664, 0.0, 0.95])],
+                         np.ones(m.n_cans, bool), [np.array([1.0, 0.0])], phases=[GRASP])
+    now = m.min_hand_distance(x)
+    assert np.all((now > m.p.d_hum) & (now < m.p.d_hum + 0.03))
+    away, toward = np.full(len(x), 1), np.full(len(x), 0)
+    assert np.all(m.shield_filter(x, away) == m.brake_action)
+    m.shield_relative = True
+    assert np.all(m.shield_filter(x, away) == 1)
+    x1, _, _, _ = m.step(x, away, np.full(len(x), 0.5))
+    assert np.all(m.min_hand_distance(x1) > now)
+    assert np.all(m.shield_filter(x, toward) == m.brake_action)

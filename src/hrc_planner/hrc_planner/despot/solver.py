@@ -52,6 +52,11 @@ class DespotConfig:
     #: in full so the returned action compares every action's rollout value.
     #: Only affects models without an analytic ``lower_bound``.
     lazy_rollouts: bool = True
+    #: return the default policy's action when every root action's (regularized) lower
+    #: bound is below the default policy's value at the root (the C++ rule). With an
+    #: analytic leaf estimate that is not a strict bound the comparison is noise: False
+    #: returns the best root action whenever the root was expanded.
+    default_fallback: bool = True
 
 
 @dataclass
@@ -541,7 +546,7 @@ class Despot:
         A = self.actions.size
         vals = self.q_l[q0:q0 + A]
         best = int(np.argmax(vals))
-        if vals[best] < self.v_l0[0]:
+        if self.config.default_fallback and vals[best] < self.v_l0[0]:
             stats.used_default = True
             return root_default
         return int(self.actions[best])

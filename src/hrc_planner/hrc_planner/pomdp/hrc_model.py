@@ -212,8 +212,11 @@ class HrcModel:
     def __init__(self, roadmap: RoadmapArrays, human_starts, human_dropoffs,
                  params: ModelParams | None = None, max_hops: int = 8,
                  leaf_value: str = "race", shield: bool = False,
-                 lost_race_waits: bool = True):
+                 lost_race_waits: bool = True, shield_relative: bool = False):
         self.rm = roadmap
+        # The shield's approach test: False, a move that ends nearer a hand than the arm is
+        # now; True, nearer than braking would leave it (see _apply_shield).
+        self.shield_relative = shield_relative
         # With shield=True the model's arm obeys the same reactive shield the planner applies
         # to its decisions (see shield_blocks), so the search plans with the dynamics that are
         # executed instead of races the shield would stop.
@@ -332,10 +335,19 @@ class HrcModel:
         D_hum + 3 cm of a hand, unless the hand would touch the standing arm. A blocked row
         is re-stepped as SB from where the arm was, its humans as they moved, the cans the
         move took put back; rewards and `clearance` are updated, `last_blocked` records it.
+        With `shield_relative` a move within D_far is an approach only if it ends nearer the
+        hand than braking would, and a move in the band D_hum .. D_hum + 3 cm that stays
+        outside D_hum and ends farther than now and than braking is let through.
         """
         p, L = self.p, self.layout
         now = self.min_hand_distance(states)
-        approach = moved & (clearance < p.d_far) & (clearance < now)
+        if self.shield_relative:
+            # Judged against braking, with the hands moved alike: only a move that ends
+            # nearer the hand than the brake would is an approach. (Against `now`, a hand
+            # walking toward the arm makes every move an approach, even one away from it.)
+            approach = moved & (clearance < p.d_far)
+        else:
+            approach = moved & (clearance < p.d_far) & (clearance < now)
         close = moved & ~approach & (np.minimum(now, clearance) < p.d_hum + 0.03)
         cand = approach | close
         if not cand.any():
@@ -349,7 +361,19 @@ class HrcModel:
         braked[:, arm_cols] = sub[:, arm_cols]
         braked[:, L.cans] = np.where(arm_took[rows], 1.0, braked[:, L.cans])
         braked_clear = self.min_hand_distance(braked)
-        block = approach[rows] | (close[rows] & (braked_clear > p.contact_margin + 0.03))
+        appr = approach[rows]
+        if self.shield_relative:
+            near = np.minimum(now, clearance)[rows] < p.d_hum + 0.03
+            close_r = close[rows] | (appr & (clearance[rows] >= braked_clear) & near)
+            appr = appr & (clearance[rows] < braked_clear)
+            # ... and an arm in the band D_hum .. D_hum + 3 cm may back away: a move that
+            # stays outside D_hum and ends farther from the hand than now and than braking.
+            away = ((clearance[rows] >= p.d_hum) & (now[rows] >= p.d_hum)
+                    & (clearance[rows] > now[rows]) & (clearance[rows] > braked_clear))
+            close_r = close_r & ~away
+        else:
+            close_r = close[rows]
+        block = appr | (close_r & (braked_clear > p.contact_margin + 0.03))
         r = rows[block]
         s2[r] = braked[block]
         rewards[r] = sub_rewards[block]
