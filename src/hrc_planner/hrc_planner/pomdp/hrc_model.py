@@ -218,7 +218,7 @@ class HrcModel:
         # now; True, nearer than braking would leave it (see _apply_shield).
         self.shield_relative = shield_relative
         # With shield=True the model's arm obeys the same reactive shield the planner applies
-        # to its decisions (see shield_blocks), so the search plans with the dynamics that are
+        # to its decisions (see _apply_shield), so the search plans with the dynamics that are
         # executed instead of races the shield would stop.
         self.shield = shield
         self.lost_race_waits = lost_race_waits
