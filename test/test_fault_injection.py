@@ -43,7 +43,10 @@ STOP_SLACK_S = 0.3
 
 def argv(g, name):
     return {
-        "world": [g.exe("hrc_sim", "world"), "--ros-args", "-p", "scenario:=default"],
+        # the retreat off: it may move the arm away from a closing hand after the kill, and
+        # these tests time the watchdogs' stop (the retreat has its own in test_world_safety)
+        "world": [g.exe("hrc_sim", "world"), "--ros-args", "-p", "scenario:=default",
+                  "-p", "retreat_enabled:=false"],
         "human": [g.exe("hrc_sim", "human"), "--ros-args", "-p", "scenario:=default",
                   "-p", "seed:=1"],
         "belief_tracker": [g.exe("hrc_belief", "belief_tracker"), "--ros-args",

@@ -155,6 +155,7 @@ class World:
         self.deferred_commands = 0   # planner commands held back while the arm retreats
         self._hand_time: dict[str, float | None] = {h: None for h in self.hands}
         self.hand_velocities = {h: np.zeros(3) for h in self.hands}
+        self._hand_stamp: dict[str, tuple[float, np.ndarray]] = {}   # (stamp, point) per hand
         self._last_command: float | None = None
         self.watchdog_tripped = False
         self._reject_tokens = float(self.params.rejected_event_burst)
@@ -277,8 +278,13 @@ class World:
         """Bring the arm to a stop within its acceleration limits."""
         self._tracker.hold()
 
-    def set_hand(self, human_id: str, position: Sequence[float]) -> None:
-        """Place a hand; NaN/inf or an unknown id raise ValueError (counted, hand unchanged)."""
+    def set_hand(self, human_id: str, position: Sequence[float], stamp: float | None = None) -> None:
+        """Place a hand; NaN/inf or an unknown id raise ValueError (counted, hand unchanged).
+
+        `stamp` (s, any clock, increasing per hand) is when the point was measured: the hand's
+        velocity (for S_p and the retreat) is then taken between stamps. Without it, between
+        the world's steps at which points arrived, which over DDS on a loaded machine bunches
+        points into one step and reads a 0.5 m/s hand as 1-2 m/s."""
         if human_id not in self.hands:
             self.reject("hand", "human_id", f"unknown human {human_id!r}")
             raise ValueError(f"unknown human id {human_id!r} (scenario has {self.human_ids})")
@@ -287,8 +293,13 @@ class World:
             self.reject("hand", "point", f"{human_id}: not 3 finite numbers")
             raise ValueError(f"hand {human_id!r}: position must be 3 finite numbers, got {position!r}")
         t_prev = self._hand_time[human_id]
-        if t_prev is not None and self.elapsed > t_prev:
+        s_prev = self._hand_stamp.get(human_id)
+        if stamp is not None and s_prev is not None and stamp > s_prev[0]:
+            self.hand_velocities[human_id] = (p - s_prev[1]) / (stamp - s_prev[0])
+        elif stamp is None and t_prev is not None and self.elapsed > t_prev:
             self.hand_velocities[human_id] = (p - self.hands[human_id]) / (self.elapsed - t_prev)
+        if stamp is not None and (s_prev is None or stamp > s_prev[0]):
+            self._hand_stamp[human_id] = (float(stamp), p.copy())
         if t_prev is None or self.elapsed > t_prev:
             self._hand_time[human_id] = self.elapsed
         self.hands[human_id] = p.copy()

@@ -195,9 +195,9 @@ def make_node():
         def on_hand(self, hid, msg):
             pt = (msg.point.x, msg.point.y, msg.point.z)
             bad = check_hand(pt, msg.header.frame_id, self.workspace)
+            stamp = stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
             if bad is None:
-                bad = self.hand_stamps[hid].check(
-                    stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec), self.now_s())
+                bad = self.hand_stamps[hid].check(stamp, self.now_s())
             if bad is not None:
                 self.world.reject("hand", bad.field, f"{hid}: {bad.detail}")
                 self.throttle(f"hand.{bad.field}.{hid}", self.get_logger().warning,
@@ -206,7 +206,8 @@ def make_node():
                 self.publish_diagnostics()
                 return
             try:
-                self.world.set_hand(hid, pt)
+                # the measured time, for the hand's velocity (0 = unstamped: arrival steps)
+                self.world.set_hand(hid, pt, stamp=stamp if stamp > 0 else None)
                 self.hand_messages += 1
             except ValueError as err:
                 self.throttle(f"hand.{hid}", self.get_logger().warning,

@@ -273,3 +273,17 @@ def test_render_gives_a_picture_of_the_scene(world):
     img = world.render(160, 120)
     assert img.shape == (120, 160, 3) and img.dtype == np.uint8
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 20  # not a blank frame
+
+
+def test_hand_velocity_from_stamps_is_not_fooled_by_bunched_arrivals(scenario):
+    """Over DDS two hand points can arrive in one world step: between stamps the hand's
+    velocity is its own (0.5 m/s); between arrival steps it reads 1 cm in one 10 ms step."""
+    start = np.array([1.2, 0.15, 0.9])
+    for stamped, expect in ((True, 0.5), (False, 1.0)):
+        with World(scenario, params=WorldParams(command_timeout_s=0.0)) as w:
+            w.set_hand("human", start, stamp=10.00 if stamped else None)
+            w.step()
+            w.set_hand("human", start + [0.01, 0, 0], stamp=10.02 if stamped else None)
+            w.set_hand("human", start + [0.02, 0, 0], stamp=10.04 if stamped else None)
+            w.step()
+            assert np.linalg.norm(w.hand_velocities["human"]) == pytest.approx(expect), stamped
