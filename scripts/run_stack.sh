@@ -182,7 +182,7 @@ if [ "$ALGORITHM" != none ]; then
     -p "algorithm:=$ALGORITHM" -p "seed:=$SEED"
 fi
 start_node human "$(exe hrc_sim human)" --ros-args -p "scenario:=$SCENARIO" -p "seed:=$SEED" \
-  -p "wait_for_subscribers:=$HAND_SUBSCRIBERS"
+  -p "wait_for_subscribers:=$HAND_SUBSCRIBERS" -p "wait_for_goal_subscribers:=$RECORD"
 
 # --- wait until done, a node dies, or the timeout ---------------------------------------------
 STATUS=timeout

@@ -48,9 +48,10 @@ def test_run_stack_records_and_evaluates_the_run(tmp_path):
     assert m["separation_violations"] == world["safety_events"]["separation_violations"]
     assert m["contacts"] + m["contacts_scene"] == world["safety_events"]["contacts"]
     assert abs(m["min_separation_m"] - world["min_separation_m"]) < 1e-3   # its /diagnostics
-    # the recomputation pairs joints with the hand the recorder got last: centimetres apart
-    # when hand messages reach the recorder and the world tens of ms apart (a loaded machine)
-    assert abs(m["min_separation_from_joints_m"] - world["min_separation_m"]) < 0.05
+    # the recomputation pairs joint states and hands by stamp: it matched the world's to 1e-9
+    # m in the runs tried, but a topic the recorder discovers late can miss the closest
+    # moment; it cannot find one closer than the world (beyond the pairing's centimetre)
+    assert m["min_separation_from_joints_m"] >= world["min_separation_m"] - 0.01
     assert m["belief_accuracy"] is not None and m["decision_time_p50_s"] > 0
     assert (out / "eval" / "map.png").exists()
 

@@ -7,8 +7,8 @@ separation is the world's own episode minimum from its /diagnostics (it measures
 hand it holds at each physics step). Beside it, the same clearance is recomputed (hrc_prm's
 `RobotModel.distance_to_sphere` of the recorded joint positions against the latest recorded
 hand point, the scenario's hand radius; hands sit at the scenario's start points until their
-first message, as in the world); the recorder receives hands with a latency of its own, so the
-two differ by up to hand speed times that latency. Brakes are planner decisions of kind "brake", a conflict is a
+first message, as in the world); joint states and hands are paired by their header stamps, and the
+two differ where the world's steps and hand arrivals interleave differently. Brakes are planner decisions of kind "brake", a conflict is a
 can taken by a human while it was the planner's current target, and decision times are the
 planner's reported planning times. The per-episode record has the runner's `EpisodeResult`
 fields, so `hrc_eval.experiments.aggregate` turns it into the runner's keys.
@@ -55,6 +55,15 @@ class Evaluation:
 
 def _t(stamp_ns: int, t0: int) -> float:
     return (stamp_ns - t0) * 1e-9
+
+
+def _stamp_ns(msg, log_ns: int) -> int:
+    """A message's header stamp in ns, or the time it was recorded if it is unstamped. Joint
+    states and hand points are paired by their stamps (when the world stepped, when the hand
+    was measured): the recorder receives the two streams with latencies of their own."""
+    st = msg.header.stamp
+    ns = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+    return ns if ns > 0 else int(log_ns)
 
 
 def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
@@ -148,7 +157,7 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
         names0 = list(joints[0][1].name)
         order = [names0.index(n) for n in JOINT_NAMES] if set(JOINT_NAMES) <= set(names0) \
             else list(range(min(6, len(names0))))
-        jt = np.array([_t(t, t0) for t, _ in joints])
+        jt = np.array([_t(_stamp_ns(m, t), t0) for t, m in joints])
         q = np.array([[m.position[i] for i in order] for _, m in joints], dtype=float)
         v = np.array([[m.velocity[i] for i in order] if len(m.velocity) == len(m.name)
                       else [0.0] * len(order) for _, m in joints], dtype=float)
@@ -161,7 +170,7 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
             sep_viol_joints = 0
             for h in humans:
                 pts = hands.get(h, [])
-                ht = np.array([_t(t, t0) for t, _ in pts])
+                ht = np.array([_t(_stamp_ns(m, t), t0) for t, m in pts])
                 hp = np.array([[m.point.x, m.point.y, m.point.z] for _, m in pts], float).reshape(-1, 3)
                 k = np.searchsorted(ht, jt, side="right") - 1 if len(ht) else np.full(len(jt), -1)
                 start = starts.get(h, hp[0] if len(hp) else np.zeros(3))

@@ -26,6 +26,8 @@ SPEC = [
     Param("start_delay", float, "s after the first /scene before the first reach"),
     Param("wait_for_subscribers", int, "hold the hands still until every hand topic has this many "
           "subscribers (e.g. world, belief tracker, planner, recorder); 0: start at the first /scene"),
+    Param("wait_for_goal_subscribers", int, "... and every true_goal topic this many (a recorder: "
+          "the first reach's goal is then on record); 0: do not wait"),
     Param("erratic_switch_prob", float, "probability that a reach switches goal half-way"),
     Param("rate_hz", float, "hand points per second; each step is 1/rate_hz simulated s"),
     Param("max_catchup_steps", int, "most steps run in one tick when the timer lags wall time"),
@@ -137,6 +139,13 @@ def make_node():
                 return False
             need = int(self.p["wait_for_subscribers"])
             have = min(pub.get_subscription_count() for pub in self.pub_hand.values())
+            goal_need = int(self.p["wait_for_goal_subscribers"])
+            goal_have = min(pub.get_subscription_count() for pub in self.pub_goal.values())
+            if goal_have < goal_need:
+                self.throttle("waiting", self.get_logger().info,
+                              f"holding the hands: {goal_have} of {goal_need} subscribers on "
+                              f"the true_goal topics")
+                return False
             if have < need:
                 self.throttle("waiting", self.get_logger().info,
                               f"holding the hands: {have} of {need} subscribers on the hand topics")
