@@ -22,6 +22,19 @@ def start_planner(g, *params):
                         "-p", "time_budget_s:=0.05", *params])
 
 
+def scene_msg(sc):
+    """The scenario's /scene, as the world sends it (every can on the table)."""
+    from hrc_msgs.msg import Scene, SceneObject
+
+    scene = Scene(scenario=sc.name)
+    scene.header.frame_id = "world"
+    for c in sc.cans:
+        o = SceneObject(id=c.id, radius=float(c.radius), height=float(c.height))
+        o.position.x, o.position.y, o.position.z = (float(v) for v in c.position)
+        scene.objects.append(o)
+    return scene
+
+
 def check_trajectory(msg, robot):
     assert list(msg.joint_names) == list(JOINT_NAMES)
     assert len(msg.points) >= 1
@@ -103,7 +116,7 @@ def test_planner_watchdogs_and_input_checks_with_scripted_inputs(ros_graph):
 
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped
-    from hrc_msgs.msg import GoalBelief, SafetyEvent, Scene, SceneObject
+    from hrc_msgs.msg import GoalBelief, SafetyEvent, Scene
 
     g = ros_graph
     sc = load_scenario("default")
@@ -160,12 +173,7 @@ def test_planner_watchdogs_and_input_checks_with_scripted_inputs(ros_graph):
         # no /scene yet: braking, and saying why
         status.wait_for(lambda ms: len(ms) >= 5, timeout=40)
         assert all(m.action == "brake" and "no scene" in m.reason for m in status.messages[-3:])
-        scene = Scene(scenario=sc.name)
-        scene.header.frame_id = "world"
-        for c in sc.cans:
-            o = SceneObject(id=c.id, radius=float(c.radius), height=float(c.height))
-            o.position.x, o.position.y, o.position.z = (float(v) for v in c.position)
-            scene.objects.append(o)
+        scene = scene_msg(sc)
         bad = Scene(scenario=sc.name)         # a duplicate can: rejected as a whole
         bad.objects = [scene.objects[0], scene.objects[0]]
         pub_scene.publish(bad)
@@ -246,7 +254,7 @@ def test_watchdogs_age_inputs_in_sim_time_under_use_sim_time(ros_graph):
     import time
 
     from geometry_msgs.msg import PointStamped
-    from hrc_msgs.msg import GoalBelief, Scene, SceneObject
+    from hrc_msgs.msg import GoalBelief, Scene
     from rosgraph_msgs.msg import Clock
 
     g = ros_graph
@@ -259,12 +267,7 @@ def test_watchdogs_age_inputs_in_sim_time_under_use_sim_time(ros_graph):
     pub_belief = g.publisher("/human/goal_belief", GoalBelief, qos=reliable(10))
     pub_scene = g.publisher("/scene", Scene, qos=reliable(1, transient_local=True))
     cans = [c.id for c in sc.cans]
-    scene = Scene(scenario=sc.name)
-    scene.header.frame_id = "world"
-    for c in sc.cans:
-        o = SceneObject(id=c.id, radius=float(c.radius), height=float(c.height))
-        o.position.x, o.position.y, o.position.z = (float(v) for v in c.position)
-        scene.objects.append(o)
+    scene = scene_msg(sc)
     stop = threading.Event()
     sim = {"t": 1000.0}
 

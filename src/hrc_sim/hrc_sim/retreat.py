@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrc_prm.geometry import segment_point_distance
 from hrc_sim.trajectory import Trajectory
 
 
@@ -60,29 +61,18 @@ class RetreatParams:
         return self
 
 
-def pair_kinematics(a0, b0, va, vb, hands, hand_velocities):
-    """Per hand m and arm capsule l (arrays (M, L)): the clearance's centre distance, the
-    arm's directed speed toward the hand (largest of closest point and both end points, as
-    in S_p) and the hand's speed toward the capsule's closest point."""
+def closing_speeds(a, b, hands, hand_velocities):
+    """Each hand's speed toward each arm capsule's closest point (M, L), from capsule end
+    points a, b (L, 3): positive while the hand approaches that capsule."""
     H = np.asarray(hands, dtype=float).reshape(-1, 3)
     Vh = np.asarray(hand_velocities, dtype=float).reshape(-1, 3)
     Vh = np.where(np.isfinite(Vh), Vh, 0.0)
-    seg = b0 - a0
-    ss = np.maximum((seg * seg).sum(-1), 1e-18)
-    rel = H[:, None, :] - a0[None]
-    t = np.clip((rel * seg).sum(-1) / ss, 0.0, 1.0)
-    P = a0[None] + t[..., None] * seg
-    diff = H[:, None, :] - P
-    dist = np.sqrt((diff * diff).sum(-1))
-    u = diff / np.maximum(dist, 1e-12)[..., None]                  # arm -> hand
-    vP = va[None] + t[..., None] * (vb - va)[None]
-    relb = H[:, None, :] - b0[None]
-    arm_toward = np.maximum.reduce([
-        (vP * u).sum(-1),
-        (va[None] * rel).sum(-1) / np.maximum(np.sqrt((rel * rel).sum(-1)), 1e-12),
-        (vb[None] * relb).sum(-1) / np.maximum(np.sqrt((relb * relb).sum(-1)), 1e-12)])
-    hand_toward = -(Vh[:, None, :] * u).sum(-1)
-    return dist, arm_toward, hand_toward
+    seg = b - a
+    t = np.clip(((H[:, None, :] - a[None]) * seg).sum(-1) / np.maximum((seg * seg).sum(-1), 1e-18),
+                0.0, 1.0)
+    diff = H[:, None, :] - (a[None] + t[..., None] * seg)
+    u = diff / np.maximum(np.sqrt((diff * diff).sum(-1)), 1e-12)[..., None]   # arm -> hand
+    return -(Vh[:, None, :] * u).sum(-1)
 
 
 class Retreat:
@@ -97,8 +87,6 @@ class Retreat:
         self.radii = np.asarray(robot.capsule_radii, dtype=float)
         self.path: list[np.ndarray] = [np.asarray(q0, dtype=float).copy()]
         self.active = False
-        self.count = 0          # retreats started
-        self.blocked = 0        # retreats stopped because no direction separated
         self.source = ""        # "path" or "gradient": the direction of the last step
 
     # -- the path ------------------------------------------------------------------------
@@ -130,8 +118,8 @@ class Retreat:
     # -- the clearance rates ------------------------------------------------------------
     def _jacobians(self, q, hands, hand_radius, boxes):
         """Clearances (M, L) of hands to capsules and their joint-space Jacobian (M, L, 6) by
-        finite differences; the scene clearance and its gradient (6,) (None without boxes)."""
-        from hrc_prm.geometry import segment_point_distance
+        finite differences; the scene clearance and its gradient (6,) (None without boxes);
+        the capsules' end points at q (L, 3) x 2."""
         h = self.params.fd_step
         qs = np.vstack([q, q + h * np.eye(6)])
         a, b, r = self.robot.link_capsules(qs)
@@ -142,7 +130,7 @@ class Retreat:
         if boxes is not None and len(boxes):
             sd = np.asarray(self.robot.distance_to_boxes(qs, boxes), float)
             scene = (float(sd[0]), (sd[1:] - sd[0]) / h)
-        return C[0], J, scene
+        return C[0], J, scene, (a[0], b[0])
 
     def _best_rate_direction(self, q, clear, J, scene) -> np.ndarray | None:
         """A joint velocity within the speed limits that separates from the closest hands:
@@ -206,7 +194,7 @@ class Retreat:
         near = clearance < self.reach(hand_toward) + p.margin
         return not bool(np.any(near & (hand_toward > p.closing_speed)))
 
-    def direction(self, q, hands, hand_velocities, hand_radius, geometry, boxes=None):
+    def direction(self, q, hands, hand_velocities, hand_radius, boxes=None):
         """This retreat step's joint velocity (None: no direction separates), with the pair
         kinematics at the arm's pose: clearances (M, L) and the hands' speeds toward the arm.
 
@@ -217,9 +205,8 @@ class Retreat:
         """
         q = np.asarray(q, dtype=float)
         p = self.params
-        clear, J, scene = self._jacobians(q, hands, hand_radius, boxes)
-        a0, b0, va, vb = geometry(q, np.zeros(6))
-        _, _, hand_toward = pair_kinematics(a0, b0, va, vb, hands, hand_velocities)
+        clear, J, scene, (a0, b0) = self._jacobians(q, hands, hand_radius, boxes)
+        hand_toward = closing_speeds(a0, b0, hands, hand_velocities)
         near = clear < p.distance + p.margin
 
         def rate(v):
@@ -241,14 +228,12 @@ class Retreat:
 
     def start(self) -> None:
         self.active = True
-        self.count += 1
 
-    def stop(self, q, blocked: bool = False) -> None:
+    def stop(self, q) -> None:
         """End the retreat at q; the path keeps what lies behind the arm, then q."""
         if not self.active:
             return
         self.active = False
-        self.blocked += int(blocked)
         q = np.asarray(q, dtype=float)
         if np.linalg.norm(self.path[-1] - q) > 1e-9:
             self.path.append(q.copy())

@@ -32,7 +32,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from hrc_sim.retreat import Retreat, RetreatParams, pair_kinematics
+from hrc_sim.retreat import Retreat, RetreatParams
 from hrc_sim.safety import SafetyMonitor, SafetyParams
 from hrc_sim.trajectory import Tracker, Trajectory, TrajectoryError, validate
 
@@ -153,6 +153,7 @@ class World:
         self.retreat = Retreat(self.robot, self.home, self.params.retreat) \
             if self.params.retreat.enabled and self.params.safety.enabled else None
         self.deferred_commands = 0   # planner commands held back while the arm retreats
+        self._boxes, self._boxes_for = None, -1   # the scene's obstacle boxes, per can count
         self._hand_time: dict[str, float | None] = {h: None for h in self.hands}
         self.hand_velocities = {h: np.zeros(3) for h in self.hands}
         self._hand_stamp: dict[str, tuple[float, np.ndarray]] = {}   # (stamp, point) per hand
@@ -416,12 +417,7 @@ class World:
         speed = np.linalg.norm(np.where(np.isfinite(hv), hv, 0.0), axis=1)
         if not R.active and not np.any(d < np.maximum(R.params.distance, speed * R.params.lead_time)):
             return False
-        v, clear, hand_toward = R.direction(q, centers, hv, self.hand_radius,
-                                            self.safety.geometry, self._scene_boxes())
-        if clear is None:  # no candidate direction at all: judge the hands at rest
-            a0, b0, va, vb = self.safety.geometry(q, np.zeros(6))
-            dist, _, hand_toward = pair_kinematics(a0, b0, va, vb, centers, hv)
-            clear = dist - self.safety.radii[None, :] - self.hand_radius
+        v, clear, hand_toward = R.direction(q, centers, hv, self.hand_radius, self._scene_boxes())
         k = int(np.argmin(clear.min(axis=1)))
         if R.active and R.can_end(clear, hand_toward):
             R.stop(q)
@@ -431,7 +427,7 @@ class World:
             return False
         if v is None:
             if R.active:
-                R.stop(q, blocked=True)
+                R.stop(q)
                 tr.hold()
                 self._record(SafetyEvent(self.elapsed, PROTECTIVE_STOP, "arm", ids[k],
                                          float(clear.min()), "retreat stopped: no direction "
@@ -451,7 +447,7 @@ class World:
     def _scene_boxes(self) -> np.ndarray:
         """The table and the cans still on it, as hrc_prm obstacle boxes."""
         from hrc_prm.robot import scene_boxes
-        if getattr(self, "_boxes_for", None) != len(self._remaining):
+        if self._boxes_for != len(self._remaining):   # cans only ever go
             keep = [0] + [1 + i for i, c in enumerate(self.scenario.cans) if c.id in self._remaining]
             self._boxes = scene_boxes(self.scenario)[keep]
             self._boxes_for = len(self._remaining)

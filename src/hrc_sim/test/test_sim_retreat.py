@@ -8,7 +8,6 @@ import pytest
 
 from hrc_prm.robot import JOINT_NAMES
 from hrc_sim.retreat import Retreat, RetreatParams
-from hrc_sim.safety import SafetyMonitor
 from hrc_sim.world import CONTACT, RETREAT, World, WorldParams
 
 NO_RETREAT = RetreatParams(enabled=False)
@@ -101,7 +100,6 @@ def per_capsule_clearance(robot, q, hand, hand_radius):
 
 
 def test_the_chosen_direction_separates_from_every_near_hand(scenario, robot, grasp):
-    mon = SafetyMonitor(robot, scenario.hand_radius)
     tcp = np.asarray(robot.fk_ee(grasp), float)
     rng = np.random.default_rng(3)
     r = Retreat(robot, robot.home)
@@ -113,8 +111,7 @@ def test_the_chosen_direction_separates_from_every_near_hand(scenario, robot, gr
         c0 = per_capsule_clearance(robot, grasp, hand, scenario.hand_radius)
         if c0.min() < 0.01:
             continue
-        v, clear, _ = r.direction(grasp, hand[None], np.zeros((1, 3)), scenario.hand_radius,
-                                  mon.geometry)
+        v, clear, _ = r.direction(grasp, hand[None], np.zeros((1, 3)), scenario.hand_radius)
         assert v is not None, "one hand alone can always be moved away from"
         tried += 1
         eps = 1e-4
@@ -131,7 +128,6 @@ def test_the_chosen_direction_separates_from_every_near_hand(scenario, robot, gr
 
 def test_no_separating_direction_among_hands_on_every_side(scenario, robot, grasp):
     """Hands all around the wrist: every motion approaches one of them, so no retreat."""
-    mon = SafetyMonitor(robot, scenario.hand_radius)
     a, b, _ = robot.link_capsules(grasp)
     hands = []
     for li in range(len(a)):
@@ -141,7 +137,7 @@ def test_no_separating_direction_among_hands_on_every_side(scenario, robot, gras
     hands = np.array(hands)
     r = Retreat(robot, robot.home, RetreatParams())
     r.path.append(grasp - 0.2)       # a way back exists, but it too approaches a hand
-    v, _, _ = r.direction(grasp, hands, np.zeros_like(hands), scenario.hand_radius, mon.geometry)
+    v, _, _ = r.direction(grasp, hands, np.zeros_like(hands), scenario.hand_radius)
     assert v is None
 
 
