@@ -28,10 +28,12 @@ class EpisodeConfig:
     num_scenarios: int = 48
     search_depth: int = 40
     pruning: float = 0.0
-    default_fallback: bool = True    # DespotConfig.default_fallback
+    default_fallback: bool = False   # DespotConfig.default_fallback
     r_hum: float = -500.0            # R_hum of the planner's model
     d_hum_margin: float = 0.0        # m added to the scenario's D_hum in the planner's model
-    shield_relative: bool = False    # DESPOT's shield judges an approach against braking (HrcModel)
+    shield_relative: bool = True     # DESPOT's shield judges an approach against braking (HrcModel)
+    shield_band_escape: bool = False  # HrcModel.shield_band_escape
+    commit_heading: bool = True      # HrcModel.commit_heading: the leaf plan finishes the heading first
     # Roadmap (cached; see hrc_prm.roadmap.load_or_build)
     n_prm: int = 1000
     k: int = 10
@@ -142,7 +144,8 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                  human=HumanMotion(speed=cfg.human_speed if cfg.planner_human_speed is None
                                    else cfg.planner_human_speed, noise=cfg.human_noise))
     model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
-                     shield_relative=cfg.shield_relative)
+                     shield_relative=cfg.shield_relative, shield_band_escape=cfg.shield_band_escape,
+                     commit_heading=cfg.commit_heading)
     planner = make_planner(
         cfg.algorithm, model, rm,
         config=DespotConfig(num_scenarios=cfg.num_scenarios, search_depth=cfg.search_depth,

@@ -182,12 +182,21 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--r-hum", type=float, default=EpisodeConfig.r_hum, help="R_hum of the planner's model")
     ap.add_argument("--d-hum-margin", type=float, default=EpisodeConfig.d_hum_margin,
                     help="m added to D_hum in the planner's model")
-    ap.add_argument("--shield-relative", action="store_true",
+    ap.add_argument("--shield-relative", action=argparse.BooleanOptionalAction,
+                    default=EpisodeConfig.shield_relative,
                     help="DESPOT's shield blocks a move near a hand only if it ends nearer the hand "
-                         "than braking would (default: nearer than the arm is now)")
-    ap.add_argument("--no-default-fallback", action="store_true",
-                    help="DESPOT returns its best root action even when the default policy's "
-                         "root value is higher")
+                         "than braking would (--no-shield-relative: nearer than the arm is now)")
+    ap.add_argument("--shield-band-escape", action=argparse.BooleanOptionalAction,
+                    default=EpisodeConfig.shield_band_escape,
+                    help="with the relative shield, an arm just outside D_hum may back away from a hand")
+    ap.add_argument("--commit-heading", action=argparse.BooleanOptionalAction,
+                    default=EpisodeConfig.commit_heading,
+                    help="DESPOT's leaf value first finishes the can the arm heads for "
+                         "(--no-commit-heading: nearest-first from the leaf)")
+    ap.add_argument("--default-fallback", action=argparse.BooleanOptionalAction,
+                    default=EpisodeConfig.default_fallback,
+                    help="DESPOT returns the default policy's action when the default policy's root "
+                         "value beats every searched action's (the C++ rule)")
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
     ap.add_argument("--human-speed", "--hand-speed", dest="human_speed", type=float, default=None,
@@ -242,7 +251,8 @@ def main(argv=None) -> int:
         trials_per_step=args.trials_per_step or None, time_per_step_s=args.time_per_step,
         num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
         r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, shield_relative=args.shield_relative,
-        default_fallback=not args.no_default_fallback, human_noise=args.human_noise,
+        shield_band_escape=args.shield_band_escape, commit_heading=args.commit_heading,
+        default_fallback=args.default_fallback, human_noise=args.human_noise,
         cache_dir=args.cache_dir, safety=not args.no_safety, retreat=not args.no_retreat,
         command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,
         safety_reaction_time=args.safety_reaction_time, **human)

@@ -45,6 +45,10 @@ PARAMS = {
                                "searched action's (false: the best searched action)"),
     "shield_relative": (bool, "DESPOT's shield blocks a move within D_far of a hand only if it ends nearer "
                               "the hand than braking would (false: nearer than the arm is now)"),
+    "shield_band_escape": (bool, "with shield_relative, an arm just outside D_hum may back away from a "
+                                 "hand (false: it stands)"),
+    "commit_heading": (bool, "DESPOT's leaf value first finishes the can the arm heads for, then goes "
+                             "nearest-first (false: nearest-first from the leaf)"),
     "num_particles": (int, "particles drawn from the goal belief each step"),
     "discount": (float, "discount factor gamma"),
     "r_goal": (float, "R_goal: reward for taking a can"),
@@ -135,7 +139,9 @@ def build_planner(p: dict, log=print):
                                      brake=p["r_sb"], time=p["r_t"]))
     model = HrcModel(RoadmapArrays.from_roadmap(roadmap, robot, sc),
                      [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
-                     shield_relative=bool(p["shield_relative"]))
+                     shield_relative=bool(p["shield_relative"]),
+                     shield_band_escape=bool(p["shield_band_escape"]),
+                     commit_heading=bool(p["commit_heading"]))
     planner = make_planner(
         p["algorithm"], model, roadmap,
         config=DespotConfig(num_scenarios=p["num_scenarios"], search_depth=p["search_depth"],

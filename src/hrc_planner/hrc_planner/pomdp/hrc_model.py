@@ -212,11 +212,19 @@ class HrcModel:
     def __init__(self, roadmap: RoadmapArrays, human_starts, human_dropoffs,
                  params: ModelParams | None = None, max_hops: int = 8,
                  leaf_value: str = "race", shield: bool = False,
-                 lost_race_waits: bool = True, shield_relative: bool = False):
+                 lost_race_waits: bool = True, shield_relative: bool = False,
+                 shield_band_escape: bool = True, commit_heading: bool = False):
         self.rm = roadmap
         # The shield's approach test: False, a move that ends nearer a hand than the arm is
         # now; True, nearer than braking would leave it (see _apply_shield).
         self.shield_relative = shield_relative
+        # With shield_relative: may an arm just outside D_hum back away from a hand (True),
+        # or does it stand (False: fewer moves next to a hand, fewer separation violations)?
+        self.shield_band_escape = shield_band_escape
+        # The leaf value's plan first finishes the can the arm heads for (the can of the
+        # action that led to the leaf), then goes nearest-first. Without it every root move
+        # leads to the same nearest-first plan and the root's values differ by noise alone.
+        self.commit_heading = commit_heading
         # With shield=True the model's arm obeys the same reactive shield the planner applies
         # to its decisions (see _apply_shield), so the search plans with the dynamics that are
         # executed instead of races the shield would stop.
@@ -370,7 +378,8 @@ class HrcModel:
             # stays outside D_hum and ends farther from the hand than now and than braking.
             away = ((clearance[rows] >= p.d_hum) & (now[rows] >= p.d_hum)
                     & (clearance[rows] > now[rows]) & (clearance[rows] > braked_clear))
-            close_r = close_r & ~away
+            if self.shield_band_escape:
+                close_r = close_r & ~away
         else:
             close_r = close[rows]
         block = appr | (close_r & (braked_clear > p.contact_margin + 0.03))
@@ -625,7 +634,7 @@ class HrcModel:
         """Value of the rollout policy's plan, computed instead of simulated.
 
         The arm visits the remaining cans nearest-first along the roadmap (a plan that uses
-        only observed quantities). Each human races for its current goal in a straight line at
+        only observed quantities); with `commit_heading` it first finishes the can it heads for. Each human races for its current goal in a straight line at
         its model speed; a can the human reaches first is lost to the arm, which then goes on
         from that can's grasp node. The first `cans_ahead` cans of the plan are counted, with
         R_t for every step until the last of them. Interactions near the hand are left to the
@@ -655,8 +664,14 @@ class HrcModel:
             human_free[rows, gi] = np.maximum(human_free[rows, gi], np.where(reaching, eta + hold_steps, 0.0))
         value = np.zeros(k)
         clock = np.zeros(k)
-        for _ in range(min(cans_ahead, self.n_cans)):
+        heading = states[:, self.layout.HEADING].astype(np.int64)
+        committed = (heading >= 0) & (heading < self.n_cans)
+        committed &= np.isfinite(steps[rows, np.clip(heading, 0, self.n_cans - 1)])
+        committed &= self.commit_heading
+        for i in range(min(cans_ahead, self.n_cans)):
             nxt = np.argmin(steps, axis=1)
+            if i == 0:
+                nxt = np.where(committed, heading, nxt)
             t = steps[rows, nxt]
             ok = np.isfinite(t)
             if not ok.any():
