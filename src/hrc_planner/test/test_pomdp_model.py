@@ -286,3 +286,41 @@ def test_the_relative_shield_lets_an_arm_just_outside_d_hum_back_away():
     x1, _, _, _ = m.step(x, away, np.full(len(x), 0.5))
     assert np.all(m.min_hand_distance(x1) > now)
     assert np.all(m.shield_filter(x, toward) == m.brake_action)
+
+
+def test_without_the_band_escape_the_relative_shield_keeps_an_arm_just_outside_d_hum_standing():
+    m = slow_model(shield_relative=True, shield_band_escape=False)
+    x = m.make_particles(np.random.default_rng(0), 4, (5, 5, 0.0), [np.array([0.664, 0.0, 0.95])],
+                         np.ones(m.n_cans, bool), [np.array([1.0, 0.0])], phases=[GRASP])
+    now = m.min_hand_distance(x)
+    assert np.all((now > m.p.d_hum) & (now < m.p.d_hum + 0.03))
+    assert np.all(m.shield_filter(x, np.full(len(x), 1)) == m.brake_action)
+    m.shield_band_escape = True
+    assert np.all(m.shield_filter(x, np.full(len(x), 1)) == 1)
+
+
+def test_committed_leaf_value_finishes_the_can_the_arm_heads_for_first():
+    # Arm at node 6 (x = 1.2): can 0 (node 4) is 0.4 rad away, can 1 (node 10) 0.8 rad.
+    m = model()
+    x = particles(m, n=2, node=6, hand=(5.0, 5.0, 0.9))
+    nearest_first = m.race_value(x)
+    m.commit_heading = True
+    x[:, m.layout.HEADING] = 0           # heading for the nearer can: the same plan
+    assert np.allclose(m.race_value(x), nearest_first)
+    x[:, m.layout.HEADING] = 1           # heading for the farther can: 0.8 + 1.2 rad, not 0.4 + 1.2
+    assert np.all(m.race_value(x) < nearest_first - 1.0)
+    x[:, m.layout.HEADING] = -1          # no heading: nearest-first
+    assert np.allclose(m.race_value(x), nearest_first)
+
+
+def test_with_committed_leaves_one_step_toward_either_can_is_valued_by_that_can():
+    """Without commit_heading both children of the root lead to the same nearest-first plan
+    (their values differ only by the one step); with it they value their own can first."""
+    m = slow_model()     # from rest the arm covers 0.016 rad: can 0 stays the nearer one
+    x = particles(m, n=2, node=5, hand=(5.0, 5.0, 0.9))   # 0.2 rad from can 0, 1.0 from can 1
+    toward0, _, _, _ = m.step(x, 0, np.full(len(x), 0.5))
+    toward1, _, _, _ = m.step(x, 1, np.full(len(x), 0.5))
+    plain = m.race_value(toward0) - m.race_value(toward1)
+    m.commit_heading = True
+    committed = m.race_value(toward0) - m.race_value(toward1)
+    assert np.all(committed > plain + 1.0)
