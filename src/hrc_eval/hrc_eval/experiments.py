@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from hrc_eval.episode import EpisodeConfig, run_episode
+from hrc_eval.paired import format_paired, paired_differences
 
 ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
 # Hostile humans (issue 9), each a preset of EpisodeConfig fields; explicit options win.
@@ -268,6 +269,8 @@ def main(argv=None) -> int:
     else:
         results = run_batch(configs, None, progress=not args.no_progress)
     agg = aggregate(results)
+    reference = "greedy" if "greedy" in agg else next(iter(agg))
+    paired = paired_differences(results, reference)
     table = format_table(agg, f"scenario {args.scenario}, {args.episodes} episodes per algorithm, "
                               f"seed {args.seed}, human {args.human}, safety layer "
                               f"{'off' if args.no_safety else 'on'}"
@@ -275,9 +278,12 @@ def main(argv=None) -> int:
     doc = {"scenario": args.scenario, "episodes_per_algorithm": args.episodes, "seed": args.seed,
            "human": args.human, "safety": not args.no_safety,
            "config": {f.name: getattr(base, f.name) for f in fields(base) if f.name not in ("algorithm", "seed")},
-           "wall_time_s": time.perf_counter() - t0, "algorithms": agg, "episodes": results}
+           "wall_time_s": time.perf_counter() - t0, "algorithms": agg, "paired": paired,
+           "episodes": results}
     doc.update(agg)  # per-algorithm keys at the top level too
     (out / "results.json").write_text(json.dumps(doc, indent=1))
+    if paired:
+        table += "\n\n" + format_paired(paired)
     (out / "table.md").write_text(table + "\n")
     plot(results, agg, out)
     print(table)

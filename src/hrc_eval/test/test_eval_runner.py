@@ -5,6 +5,7 @@ import pytest
 
 from hrc_eval.episode import EpisodeConfig, run_episode
 from hrc_eval.experiments import aggregate, episode_seeds, main
+from hrc_eval.paired import paired_differences
 
 FAST = dict(trials_per_step=4, num_scenarios=16, search_depth=20, max_time_s=60.0)
 
@@ -54,6 +55,8 @@ def test_run_experiments_writes_results_with_the_documented_keys(tmp_path, capsy
         assert res[alg]["episodes"] == 2
     assert (out / "experiments.png").stat().st_size > 1000
     assert "| greedy |" in capsys.readouterr().out
+    assert res["paired"]["despot"]["reference"] == "greedy"
+    assert res["paired"]["despot"]["episodes"] == 2
 
 
 def test_unknown_algorithm_is_a_usage_error(tmp_path):
@@ -72,3 +75,16 @@ def test_aggregate_counts_only_finished_episodes_in_completion_time():
     assert a["completion_time_mean_s"] == pytest.approx(5.0)
     assert a["completion_time_stderr_s"] == pytest.approx(1.0)
     assert a["separation_violations"] == 3
+
+
+def test_paired_differences_are_taken_per_seed_and_count_wins():
+    def ep(alg, seed, t, done=True):
+        return {"config": {"algorithm": alg, "seed": seed, "max_time_s": 30.0}, "done": done,
+                "completion_time_s": t if done else None}
+    rs = [ep("greedy", 1, 4.0), ep("greedy", 2, 6.0), ep("greedy", 3, 5.0),
+          ep("despot", 3, 4.0), ep("despot", 1, 3.0), ep("despot", 2, 7.0, done=False)]
+    p = paired_differences(rs, "greedy")["despot"]
+    # seed 1: -1, seed 2: 30 - 6 = +24 (unfinished: the time limit), seed 3: -1
+    assert p["episodes"] == 3 and p["faster"] == 2 and p["slower"] == 1
+    assert p["mean_s"] == pytest.approx(22.0 / 3) and p["median_s"] == pytest.approx(-1.0)
+    assert paired_differences(rs, "oracle") == {}
