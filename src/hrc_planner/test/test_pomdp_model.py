@@ -324,3 +324,28 @@ def test_with_committed_leaves_one_step_toward_either_can_is_valued_by_that_can(
     m.commit_heading = True
     committed = m.race_value(toward0) - m.race_value(toward1)
     assert np.all(committed > plain + 1.0)
+
+
+def test_the_stopping_shield_brakes_an_arm_that_could_not_stop_outside_d_hum_any_later():
+    # Arm at node 7 (x = 1.4) at half speed toward can 1 (x = 2.0); a hand rests by that can.
+    # One step on, the arm is still beyond D_far of the hand, but braking from the new speed
+    # (0.1 of full speed per step in this model) would carry it within D_hum.
+    m = slow_model(shield_relative=True, shield_band_escape=False)
+    x = m.make_particles(np.random.default_rng(0), 2, (7, 7, 0.0), [np.array([2.12, 0.0, 0.95])],
+                         np.ones(m.n_cans, bool), [np.array([0.0, 1.0])], phases=[GRASP],
+                         speed=0.5, heading=1)
+    after, _, _, _ = m.step(x, np.full(len(x), 1), np.full(len(x), 0.5))
+    assert np.all(m.min_hand_distance(after) > m.p.d_far)
+    braking = after.copy()
+    closest = []
+    while np.any(braking[:, m.layout.SPEED] > 0):
+        braking, _, _, _ = m.step(braking, np.full(len(x), m.brake_action), np.full(len(x), 0.5))
+        closest.append(m.min_hand_distance(braking))
+    assert np.all(np.min(closest, axis=0) < m.p.d_hum)
+    assert np.all(m.shield_filter(x, np.full(len(x), 1)) == 1)       # the one-step test passes it
+    m.shield_stopping = True
+    assert np.all(m.shield_filter(x, np.full(len(x), 1)) == m.brake_action)
+    # far from the hand the same move goes through
+    far = x.copy()
+    far[:, m.layout.hand(0)] = (5.0, 5.0, 0.9)
+    assert np.all(m.shield_filter(far, np.full(len(x), 1)) == 1)

@@ -213,7 +213,8 @@ class HrcModel:
                  params: ModelParams | None = None, max_hops: int = 8,
                  leaf_value: str = "race", shield: bool = False,
                  lost_race_waits: bool = True, shield_relative: bool = False,
-                 shield_band_escape: bool = True, commit_heading: bool = False):
+                 shield_band_escape: bool = True, commit_heading: bool = False,
+                 shield_stopping: bool = False):
         self.rm = roadmap
         # The shield's approach test: False, a move that ends nearer a hand than the arm is
         # now; True, nearer than braking would leave it (see _apply_shield).
@@ -225,6 +226,9 @@ class HrcModel:
         # action that led to the leaf), then goes nearest-first. Without it every root move
         # leads to the same nearest-first plan and the root's values differ by noise alone.
         self.commit_heading = commit_heading
+        # The shield also blocks a move from whose new speed the brake would pass within D_hum
+        # of a hand (_cannot_stop_outside_d_hum).
+        self.shield_stopping = shield_stopping
         # With shield=True the model's arm obeys the same reactive shield the planner applies
         # to its decisions (see _apply_shield), so the search plans with the dynamics that are
         # executed instead of races the shield would stop.
@@ -358,6 +362,8 @@ class HrcModel:
             approach = moved & (clearance < p.d_far) & (clearance < now)
         close = moved & ~approach & (np.minimum(now, clearance) < p.d_hum + 0.03)
         cand = approach | close
+        stopping = self._stopping_candidates(s2, moved, clearance) if self.shield_stopping else cand & False
+        cand = cand | stopping
         if not cand.any():
             return
         rows = np.nonzero(cand)[0]
@@ -383,12 +389,45 @@ class HrcModel:
         else:
             close_r = close[rows]
         block = appr | (close_r & (braked_clear > p.contact_margin + 0.03))
+        if self.shield_stopping:
+            block |= stopping[rows] & self._cannot_stop_outside_d_hum(s2[rows]) & ~block
         r = rows[block]
         s2[r] = braked[block]
         rewards[r] = sub_rewards[block]
         moved[r] = sub_moved[block]
         clearance[r] = braked_clear[block]
         self.last_blocked[r] = True
+
+    def _stopping_candidates(self, after, moved, clearance):
+        """Moved rows near enough a hand that the brake's path from the new speed might reach
+        D_hum: its length in the tightest joint (pi dt f^2 / 2 dv plus a step) at up to
+        1.2 m of arm motion per radian."""
+        f = after[:, self.layout.SPEED]
+        path = np.max(self.rm.vmax) * self.p.dt * (f * f / (2.0 * self.accel_per_step) + f)
+        return moved & (f > 0) & (clearance < self.p.d_hum + 1.2 * path)
+
+    def _cannot_stop_outside_d_hum(self, after):
+        """Rows whose arm, braking from the state after the move, would pass within D_hum of a
+        hand before it stands (the hands held where they are after the move).
+
+        The shield's one-step test lets an arm close on a hand that stands (lingering at its
+        can) at a speed from which it cannot stop in time; the stop from there is the brake's
+        own path, up to 1 / accel_per_step steps long."""
+        p, L = self.p, self.layout
+        out = np.zeros(len(after), dtype=bool)
+        idx = np.nonzero(after[:, L.SPEED] > 0)[0]
+        if idx.size == 0:
+            return out
+        x = after[idx].copy()
+        goal = x[:, L.HEADING].astype(np.int64)
+        scratch = np.zeros(len(idx))
+        for _ in range(int(np.ceil(1.0 / self.accel_per_step - 1e-9))):
+            still = x[:, L.SPEED] > 0
+            if not still.any():
+                break
+            self._move_arm(x, goal, np.zeros(len(idx), bool), scratch)
+            out[idx] |= still & (self.min_hand_distance(x) < p.d_hum)
+        return out
 
     def shield_filter(self, states, actions):
         """The actions the shield lets through (each blocked move becomes SB), judged with
