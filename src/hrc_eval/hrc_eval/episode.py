@@ -34,6 +34,7 @@ class EpisodeConfig:
     shield_relative: bool = True     # DESPOT's shield judges an approach against braking (HrcModel)
     shield_band_escape: bool = False  # HrcModel.shield_band_escape
     commit_heading: bool = True      # HrcModel.commit_heading: the leaf plan finishes the heading first
+    shield_stopping: bool = True     # HrcModel.shield_stopping: no move the brake could not stop in time
     # Roadmap (cached; see hrc_prm.roadmap.load_or_build)
     n_prm: int = 1000
     k: int = 10
@@ -145,7 +146,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                                    else cfg.planner_human_speed, noise=cfg.human_noise))
     model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
                      shield_relative=cfg.shield_relative, shield_band_escape=cfg.shield_band_escape,
-                     commit_heading=cfg.commit_heading)
+                     commit_heading=cfg.commit_heading, shield_stopping=cfg.shield_stopping)
     planner = make_planner(
         cfg.algorithm, model, rm,
         config=DespotConfig(num_scenarios=cfg.num_scenarios, search_depth=cfg.search_depth,

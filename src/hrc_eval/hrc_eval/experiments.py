@@ -190,6 +190,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--shield-band-escape", action=argparse.BooleanOptionalAction,
                     default=EpisodeConfig.shield_band_escape,
                     help="with the relative shield, an arm just outside D_hum may back away from a hand")
+    ap.add_argument("--shield-stopping", action=argparse.BooleanOptionalAction,
+                    default=EpisodeConfig.shield_stopping,
+                    help="DESPOT's shield also brakes a move from whose new speed the brake would "
+                         "pass within D_hum of a hand")
     ap.add_argument("--commit-heading", action=argparse.BooleanOptionalAction,
                     default=EpisodeConfig.commit_heading,
                     help="DESPOT's leaf value first finishes the can the arm heads for "
@@ -253,6 +257,7 @@ def main(argv=None) -> int:
         num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
         r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, shield_relative=args.shield_relative,
         shield_band_escape=args.shield_band_escape, commit_heading=args.commit_heading,
+        shield_stopping=args.shield_stopping,
         default_fallback=args.default_fallback, human_noise=args.human_noise,
         cache_dir=args.cache_dir, safety=not args.no_safety, retreat=not args.no_retreat,
         command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,

@@ -10,11 +10,12 @@
     search_depth: 40
     pruning: 0.0
     # The planner's decision rules (src/hrc_planner/README.md, "Speed work"): measured on
-    # 100 episodes against the earlier defaults (true, false, true, false).
+    # 100 episodes against the earlier defaults (true, false, true, false, false).
     default_fallback: false
     shield_relative: true
     shield_band_escape: false
     commit_heading: true
+    shield_stopping: true
     num_particles: 500
     discount: 0.98
     r_goal: 100.0

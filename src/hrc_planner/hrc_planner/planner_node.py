@@ -47,6 +47,8 @@ PARAMS = {
                               "the hand than braking would (false: nearer than the arm is now)"),
     "shield_band_escape": (bool, "with shield_relative, an arm just outside D_hum may back away from a "
                                  "hand (false: it stands)"),
+    "shield_stopping": (bool, "DESPOT's shield also brakes a move from whose new speed the brake would pass "
+                              "within D_hum of a hand"),
     "commit_heading": (bool, "DESPOT's leaf value first finishes the can the arm heads for, then goes "
                              "nearest-first (false: nearest-first from the leaf)"),
     "num_particles": (int, "particles drawn from the goal belief each step"),
@@ -141,7 +143,8 @@ def build_planner(p: dict, log=print):
                      [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
                      shield_relative=bool(p["shield_relative"]),
                      shield_band_escape=bool(p["shield_band_escape"]),
-                     commit_heading=bool(p["commit_heading"]))
+                     commit_heading=bool(p["commit_heading"]),
+                     shield_stopping=bool(p["shield_stopping"]))
     planner = make_planner(
         p["algorithm"], model, roadmap,
         config=DespotConfig(num_scenarios=p["num_scenarios"], search_depth=p["search_depth"],
