@@ -61,18 +61,19 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "planner.json"))
     args = ap.parse_args(argv)
 
-    from hrc_eval.episode import EpisodeConfig, get_setup, model_params_for
+    from hrc_eval.episode import EpisodeConfig, get_setup, model_options, model_params_for
     from hrc_planner.despot.solver import DespotConfig
     from hrc_planner.pomdp.hrc_model import HrcModel
     from hrc_planner.pomdp.planners import make_planner
 
     rows = []
     for scenario in args.scenarios.split(","):
-        setup = get_setup(EpisodeConfig(scenario=scenario))
+        cfg = EpisodeConfig(scenario=scenario)      # the runner's (and the node's) decision rules
+        setup = get_setup(cfg)
         sc = setup.scenario
         inputs = sample_inputs(scenario, args.states, args.seed)
         model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans],
-                         model_params_for(sc, 0.1))
+                         model_params_for(sc, 0.1), **model_options(cfg))
         variants = [("greedy", {}), ("predict_then_act", {})]
         variants += [(f"despot trials={t}", {"max_trials": int(t), "time_budget": None})
                      for t in args.trials.split(",")]
@@ -82,7 +83,9 @@ def main(argv=None) -> int:
             alg = name.split()[0]
             planner = make_planner(alg, model, setup.roadmap,
                                    config=DespotConfig(num_scenarios=args.scenarios_k,
-                                                       search_depth=args.depth), seed=args.seed, **kw)
+                                                       search_depth=args.depth,
+                                                       default_fallback=cfg.default_fallback),
+                                   seed=args.seed, **kw)
             times, trials = [], []
             for inp in inputs:
                 planner.locator.last = None

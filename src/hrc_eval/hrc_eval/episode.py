@@ -118,6 +118,12 @@ def model_params_for(scenario, dt: float):
                        hand_radius=scenario.hand_radius)
 
 
+def model_options(cfg: EpisodeConfig) -> dict:
+    """The HrcModel keyword options of the planner's decision rules in `cfg`."""
+    return dict(shield_relative=cfg.shield_relative, shield_band_escape=cfg.shield_band_escape,
+                commit_heading=cfg.commit_heading, shield_stopping=cfg.shield_stopping)
+
+
 def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     """Run one seeded episode to completion (or max_time_s); deterministic for a trial budget."""
     from hrc_belief.goal_inference import HumanBeliefs
@@ -145,8 +151,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                  human=HumanMotion(speed=cfg.human_speed if cfg.planner_human_speed is None
                                    else cfg.planner_human_speed, noise=cfg.human_noise))
     model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
-                     shield_relative=cfg.shield_relative, shield_band_escape=cfg.shield_band_escape,
-                     commit_heading=cfg.commit_heading, shield_stopping=cfg.shield_stopping)
+                     **model_options(cfg))
     planner = make_planner(
         cfg.algorithm, model, rm,
         config=DespotConfig(num_scenarios=cfg.num_scenarios, search_depth=cfg.search_depth,
