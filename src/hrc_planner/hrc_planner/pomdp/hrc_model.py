@@ -362,7 +362,8 @@ class HrcModel:
             approach = moved & (clearance < p.d_far) & (clearance < now)
         close = moved & ~approach & (np.minimum(now, clearance) < p.d_hum + 0.03)
         cand = approach | close
-        stopping = self._stopping_candidates(s2, moved, clearance) if self.shield_stopping else cand & False
+        stopping = (self._stopping_candidates(s2, moved, clearance) if self.shield_stopping
+                    else np.zeros_like(cand))
         cand = cand | stopping
         if not cand.any():
             return
@@ -673,8 +674,9 @@ class HrcModel:
         """Value of the rollout policy's plan, computed instead of simulated.
 
         The arm visits the remaining cans nearest-first along the roadmap (a plan that uses
-        only observed quantities); with `commit_heading` it first finishes the can it heads for. Each human races for its current goal in a straight line at
-        its model speed; a can the human reaches first is lost to the arm, which then goes on
+        only observed quantities); with `commit_heading` it first finishes the can it heads
+        for. Each human races for its current goal in a straight line at its model speed;
+        a can the human reaches first is lost to the arm, which then goes on
         from that can's grasp node. The first `cans_ahead` cans of the plan are counted, with
         R_t for every step until the last of them. Interactions near the hand are left to the
         tree, which simulates them step by step, so this is an estimate of the rollout value,
