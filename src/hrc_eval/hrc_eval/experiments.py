@@ -35,6 +35,21 @@ HUMANS = {
 }
 
 
+# DESPOT's decision rules (EpisodeConfig fields, hrc_planner's README): one --x/--no-x flag each.
+DECISION_RULES = {
+    "shield_relative": "DESPOT's shield blocks a move near a hand only if it ends nearer the hand "
+                       "than braking would (--no-shield-relative: nearer than the arm is now)",
+    "shield_band_escape": "with the relative shield, an arm just outside D_hum may back away "
+                          "from a hand",
+    "shield_stopping": "DESPOT's shield also brakes a move from whose new speed the brake would "
+                       "pass within D_hum of a hand",
+    "commit_heading": "DESPOT's leaf value first finishes the can the arm heads for "
+                      "(--no-commit-heading: nearest-first from the leaf)",
+    "default_fallback": "DESPOT returns the default policy's action when the default policy's "
+                        "root value beats every searched action's (the C++ rule)",
+}
+
+
 def episode_seeds(root_seed: int, episodes: int) -> list[int]:
     """Seeds of the episodes of a run: the same for every algorithm (paired comparison)."""
     ss = np.random.SeedSequence(root_seed)
@@ -183,25 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--r-hum", type=float, default=EpisodeConfig.r_hum, help="R_hum of the planner's model")
     ap.add_argument("--d-hum-margin", type=float, default=EpisodeConfig.d_hum_margin,
                     help="m added to D_hum in the planner's model")
-    ap.add_argument("--shield-relative", action=argparse.BooleanOptionalAction,
-                    default=EpisodeConfig.shield_relative,
-                    help="DESPOT's shield blocks a move near a hand only if it ends nearer the hand "
-                         "than braking would (--no-shield-relative: nearer than the arm is now)")
-    ap.add_argument("--shield-band-escape", action=argparse.BooleanOptionalAction,
-                    default=EpisodeConfig.shield_band_escape,
-                    help="with the relative shield, an arm just outside D_hum may back away from a hand")
-    ap.add_argument("--shield-stopping", action=argparse.BooleanOptionalAction,
-                    default=EpisodeConfig.shield_stopping,
-                    help="DESPOT's shield also brakes a move from whose new speed the brake would "
-                         "pass within D_hum of a hand")
-    ap.add_argument("--commit-heading", action=argparse.BooleanOptionalAction,
-                    default=EpisodeConfig.commit_heading,
-                    help="DESPOT's leaf value first finishes the can the arm heads for "
-                         "(--no-commit-heading: nearest-first from the leaf)")
-    ap.add_argument("--default-fallback", action=argparse.BooleanOptionalAction,
-                    default=EpisodeConfig.default_fallback,
-                    help="DESPOT returns the default policy's action when the default policy's root "
-                         "value beats every searched action's (the C++ rule)")
+    for name, text in DECISION_RULES.items():
+        ap.add_argument("--" + name.replace("_", "-"), action=argparse.BooleanOptionalAction,
+                        default=getattr(EpisodeConfig, name), help=text)
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
     ap.add_argument("--human-speed", "--hand-speed", dest="human_speed", type=float, default=None,
@@ -255,13 +254,11 @@ def main(argv=None) -> int:
         scenario=args.scenario, max_time_s=args.max_time,
         trials_per_step=args.trials_per_step or None, time_per_step_s=args.time_per_step,
         num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
-        r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, shield_relative=args.shield_relative,
-        shield_band_escape=args.shield_band_escape, commit_heading=args.commit_heading,
-        shield_stopping=args.shield_stopping,
-        default_fallback=args.default_fallback, human_noise=args.human_noise,
+        r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, human_noise=args.human_noise,
         cache_dir=args.cache_dir, safety=not args.no_safety, retreat=not args.no_retreat,
         command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,
-        safety_reaction_time=args.safety_reaction_time, **human)
+        safety_reaction_time=args.safety_reaction_time,
+        **{name: getattr(args, name) for name in DECISION_RULES}, **human)
     seeds = episode_seeds(args.seed, args.episodes)
     configs = [replace(base, algorithm=a, seed=s) for a in algs for s in seeds]
     # Build (or load) the roadmap once before forking workers.
