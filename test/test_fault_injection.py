@@ -100,9 +100,12 @@ def rest_after(joints, t_kill: float) -> tuple[float | None, float]:
     return (None if t_rest is None else t_rest - t_kill), (speed(before[-1]) if before else math.nan)
 
 
-@pytest.mark.parametrize("victim,reason", [("human", "stale hand"),
-                                           ("belief_tracker", "stale belief"),
-                                           ("planner", None)])
+# A dead human silences the belief tracker too (it publishes a belief per hand point), so
+# either of the planner's watchdogs may be the first to brake: both are the watchdog's stop.
+@pytest.mark.parametrize("victim,reason", [("human", ("stale hand", "stale belief")),
+                                           ("belief_tracker", ("stale belief",)),
+                                           ("planner", None)],
+                         ids=("human", "belief_tracker", "planner"))
 def test_kill_9_stops_the_arm_and_the_episode_completes_after_a_restart(ros_graph, victim, reason):
     g = ros_graph
     joints = g.collect("/joint_states", JointState, qos=reliable(200))
@@ -133,7 +136,7 @@ def test_kill_9_stops_the_arm_and_the_episode_completes_after_a_restart(ros_grap
 
     assert all(others.values()), f"a node died with the {victim}: {others}"
     if reason is not None:      # the planner's watchdog (not luck) stopped the arm
-        assert braked and all(reason in m.reason for m in braked[:3]), \
+        assert braked and all(any(r in m.reason for r in reason) for m in braked[:3]), \
             [m.reason for m in braked[:3]]
     assert stop_s is not None, (f"the arm was still moving {WINDOW_S} s after the {victim} "
                                 f"was killed (speed at the kill {v_kill:.2f} rad/s)")
