@@ -95,8 +95,22 @@ def test_planner_help_lists_parameters_without_ros():
     exe = __import__("harness").RosGraph.exe("hrc_planner", "planner")
     out = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0
-    for name in ("algorithm", "time_budget_s", "num_scenarios", "r_hum", "hand_timeout_s"):
+    for name in ("algorithm", "time_budget_s", "num_scenarios", "r_hum", "hand_timeout_s",
+                 "stopping_margin"):
         assert name in out.stdout
+
+
+def test_the_node_ships_the_decision_rules_the_runner_measures():
+    """config/planner.yaml gives the node the same decision rules as the runner's defaults."""
+    from dataclasses import asdict
+
+    from hrc_eval.episode import EpisodeConfig
+    from hrc_planner.planner_node import defaults
+    from hrc_planner.pomdp.decision_rules import DecisionRules
+
+    shipped = asdict(DecisionRules())
+    assert DecisionRules.from_mapping(defaults()) == DecisionRules()
+    assert {k: v for k, v in asdict(EpisodeConfig()).items() if k in shipped} == shipped
 
 
 def test_planner_rejects_an_unknown_algorithm(ros_graph):

@@ -13,6 +13,8 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
+from hrc_planner.pomdp.decision_rules import DecisionRules
+
 
 @dataclass(frozen=True)
 class EpisodeConfig:
@@ -28,13 +30,15 @@ class EpisodeConfig:
     num_scenarios: int = 48
     search_depth: int = 40
     pruning: float = 0.0
-    default_fallback: bool = False   # DespotConfig.default_fallback
+    # DESPOT's decision rules (hrc_planner.pomdp.decision_rules: defaults, meaning)
+    default_fallback: bool = DecisionRules.default_fallback
     r_hum: float = -500.0            # R_hum of the planner's model
     d_hum_margin: float = 0.0        # m added to the scenario's D_hum in the planner's model
-    shield_relative: bool = True     # DESPOT's shield judges an approach against braking (HrcModel)
-    shield_band_escape: bool = False  # HrcModel.shield_band_escape
-    commit_heading: bool = True      # HrcModel.commit_heading: the leaf plan finishes the heading first
-    shield_stopping: bool = True     # HrcModel.shield_stopping: no move the brake could not stop in time
+    shield_relative: bool = DecisionRules.shield_relative
+    shield_band_escape: bool = DecisionRules.shield_band_escape
+    commit_heading: bool = DecisionRules.commit_heading
+    shield_stopping: bool = DecisionRules.shield_stopping
+    stopping_margin: float = DecisionRules.stopping_margin
     # Roadmap (cached; see hrc_prm.roadmap.load_or_build)
     n_prm: int = 1000
     k: int = 10
@@ -120,8 +124,7 @@ def model_params_for(scenario, dt: float):
 
 def model_options(cfg: EpisodeConfig) -> dict:
     """The HrcModel keyword options of the planner's decision rules in `cfg`."""
-    return dict(shield_relative=cfg.shield_relative, shield_band_escape=cfg.shield_band_escape,
-                commit_heading=cfg.commit_heading, shield_stopping=cfg.shield_stopping)
+    return DecisionRules.from_mapping(asdict(cfg)).model_options()
 
 
 def run_episode(cfg: EpisodeConfig) -> EpisodeResult:

@@ -20,6 +20,8 @@ import numpy as np
 
 from hrc_eval.episode import EpisodeConfig, run_episode
 from hrc_eval.paired import format_paired, paired_differences
+from hrc_planner.pomdp.decision_rules import HELP as DECISION_RULES
+from hrc_planner.pomdp.decision_rules import rule_type
 
 ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
 # Hostile humans (issue 9), each a preset of EpisodeConfig fields; explicit options win.
@@ -32,21 +34,6 @@ HUMANS = {
     # not the planner's model: curved minimum-jerk reaches (peak 1.875 x the mean speed)
     # that hesitate and double back in 30 % of the reaches
     "curved": {"human_motion": "minjerk", "human_curvature": 0.3, "hesitate_prob": 0.3},
-}
-
-
-# DESPOT's decision rules (EpisodeConfig fields, hrc_planner's README): one --x/--no-x flag each.
-DECISION_RULES = {
-    "shield_relative": "DESPOT's shield blocks a move near a hand only if it ends nearer the hand "
-                       "than braking would (--no-shield-relative: nearer than the arm is now)",
-    "shield_band_escape": "with the relative shield, an arm just outside D_hum may back away "
-                          "from a hand",
-    "shield_stopping": "DESPOT's shield also brakes a move from whose new speed the brake would "
-                       "pass within D_hum of a hand",
-    "commit_heading": "DESPOT's leaf value first finishes the can the arm heads for "
-                      "(--no-commit-heading: nearest-first from the leaf)",
-    "default_fallback": "DESPOT returns the default policy's action when the default policy's "
-                        "root value beats every searched action's (the C++ rule)",
 }
 
 
@@ -198,9 +185,14 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--r-hum", type=float, default=EpisodeConfig.r_hum, help="R_hum of the planner's model")
     ap.add_argument("--d-hum-margin", type=float, default=EpisodeConfig.d_hum_margin,
                     help="m added to D_hum in the planner's model")
-    for name, text in DECISION_RULES.items():
-        ap.add_argument("--" + name.replace("_", "-"), action=argparse.BooleanOptionalAction,
-                        default=getattr(EpisodeConfig, name), help=text)
+    for name, text in DECISION_RULES.items():   # DESPOT's decision rules: --x/--no-x, --x V
+        flag = "--" + name.replace("_", "-")
+        if rule_type(name) is bool:
+            ap.add_argument(flag, action=argparse.BooleanOptionalAction,
+                            default=getattr(EpisodeConfig, name), help=text)
+        else:
+            ap.add_argument(flag, type=rule_type(name), default=getattr(EpisodeConfig, name),
+                            help=text)
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
     ap.add_argument("--human-speed", "--hand-speed", dest="human_speed", type=float, default=None,

@@ -9,13 +9,14 @@
     num_scenarios: 48
     search_depth: 40
     pruning: 0.0
-    # The planner's decision rules (src/hrc_planner/README.md, "Speed work"): measured on
-    # 100 episodes against the earlier defaults (true, false, true, false, false).
+    # The planner's decision rules (src/hrc_planner/README.md, "How the decision rules were
+    # chosen"); the same defaults as hrc_planner.pomdp.decision_rules.DecisionRules (tested).
     default_fallback: false
     shield_relative: true
     shield_band_escape: false
     commit_heading: true
     shield_stopping: true
+    stopping_margin: 0.03
     num_particles: 500
     discount: 0.98
     r_goal: 100.0

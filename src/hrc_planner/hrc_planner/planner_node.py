@@ -25,6 +25,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from hrc_planner.pomdp.decision_rules import HELP as RULES_HELP
+from hrc_planner.pomdp.decision_rules import DecisionRules, rule_type
+
 NODE = "planner"
 PACKAGE = "hrc_planner"
 FRESH_JOINT_STATE_S = 0.12   # a watchdog stop is computed only from a joint state this recent
@@ -41,16 +44,7 @@ PARAMS = {
     "num_scenarios": (int, "DESPOT scenarios K"),
     "search_depth": (int, "DESPOT search depth (steps)"),
     "pruning": (float, "DESPOT pruning constant lambda"),
-    "default_fallback": (bool, "DESPOT returns the default policy's action when its root value beats every "
-                               "searched action's (false: the best searched action)"),
-    "shield_relative": (bool, "DESPOT's shield blocks a move within D_far of a hand only if it ends nearer "
-                              "the hand than braking would (false: nearer than the arm is now)"),
-    "shield_band_escape": (bool, "with shield_relative, an arm just outside D_hum may back away from a "
-                                 "hand (false: it stands)"),
-    "shield_stopping": (bool, "DESPOT's shield also brakes a move from whose new speed the brake would pass "
-                              "within D_hum of a hand"),
-    "commit_heading": (bool, "DESPOT's leaf value first finishes the can the arm heads for, then goes "
-                             "nearest-first (false: nearest-first from the leaf)"),
+    **{name: (rule_type(name), text) for name, text in RULES_HELP.items()},   # decision rules
     "num_particles": (int, "particles drawn from the goal belief each step"),
     "discount": (float, "discount factor gamma"),
     "r_goal": (float, "R_goal: reward for taking a can"),
@@ -133,6 +127,7 @@ def build_planner(p: dict, log=print):
     roadmap = load_or_build(sc, robot, n_prm=p["n_prm"], k=p["k"], seed=p["roadmap_seed"],
                             cache_dir=p["cache_dir"] or None, log=log)
     d = sc.distances
+    rules = DecisionRules.from_mapping(p)
     mp = ModelParams(dt=p["control_period_s"], discount=p["discount"], d_g=d.d_g, d_obs=d.d_obs,
                      d_hum=p["d_hum"] if p["d_hum"] > 0 else d.d_hum,
                      d_far=p["d_far"] if p["d_far"] > 0 else d.d_far,
@@ -141,14 +136,11 @@ def build_planner(p: dict, log=print):
                                      brake=p["r_sb"], time=p["r_t"]))
     model = HrcModel(RoadmapArrays.from_roadmap(roadmap, robot, sc),
                      [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
-                     shield_relative=bool(p["shield_relative"]),
-                     shield_band_escape=bool(p["shield_band_escape"]),
-                     commit_heading=bool(p["commit_heading"]),
-                     shield_stopping=bool(p["shield_stopping"]))
+                     **rules.model_options())
     planner = make_planner(
         p["algorithm"], model, roadmap,
         config=DespotConfig(num_scenarios=p["num_scenarios"], search_depth=p["search_depth"],
-                            pruning=p["pruning"], default_fallback=bool(p["default_fallback"])),
+                            pruning=p["pruning"], default_fallback=rules.default_fallback),
         time_budget=p["time_budget_s"] or None, max_trials=p["trials_per_step"] or None,
         num_particles=p["num_particles"], seed=p["seed"], lookahead_steps=p["lookahead_steps"])
     return sc, robot, roadmap, model, planner

@@ -349,3 +349,31 @@ def test_the_stopping_shield_brakes_an_arm_that_could_not_stop_outside_d_hum_any
     far = x.copy()
     far[:, m.layout.hand(0)] = (5.0, 5.0, 0.9)
     assert np.all(m.shield_filter(far, np.full(len(x), 1)) == 1)
+
+
+def test_the_stopping_margin_brakes_a_move_whose_stop_ends_just_outside_d_hum():
+    """A brake that the model stops just outside D_hum is blocked once D_hum is grown by the
+    margin (the world's arm stops a little later than the model's)."""
+    m = slow_model(shield_relative=True, shield_band_escape=False)
+    m.shield_stopping = True
+    x0 = m.make_particles(np.random.default_rng(0), 1, (7, 7, 0.0), [np.array([5.0, 5.0, 0.9])],
+                          np.ones(m.n_cans, bool), [np.array([0.0, 1.0])], phases=[GRASP],
+                          speed=0.5, heading=1)
+    after, _, _, _ = m.step(x0, np.array([1]), np.array([0.5]))
+    stop = after.copy()
+    while stop[0, m.layout.SPEED] > 0:
+        stop, _, _, _ = m.step(stop, np.array([m.brake_action]), np.array([0.5]))
+    # a resting hand 1 cm beyond D_hum of where the arm stands after the move and its brake
+    ee = m.ee_position(stop)[0]
+    hand = ee + np.array([m.p.d_hum + 0.01, 0.0, 0.0])
+    for _ in range(60):   # place the hand by its clearance to the arm's capsules
+        probe = stop.copy(); probe[:, m.layout.hand(0)] = hand
+        gap = float(m.min_hand_distance(probe)[0]) - (m.p.d_hum + 0.01)
+        if abs(gap) < 1e-4:
+            break
+        hand = hand - np.array([gap, 0.0, 0.0])
+    assert abs(gap) < 1e-4
+    x = x0.copy(); x[:, m.layout.hand(0)] = hand
+    assert m.shield_filter(x, np.array([1]))[0] == 1                  # stops outside D_hum
+    m.stopping_margin = 0.03
+    assert m.shield_filter(x, np.array([1]))[0] == m.brake_action     # not outside D_hum + 3 cm

@@ -214,7 +214,7 @@ class HrcModel:
                  leaf_value: str = "race", shield: bool = False,
                  lost_race_waits: bool = True, shield_relative: bool = False,
                  shield_band_escape: bool = True, commit_heading: bool = False,
-                 shield_stopping: bool = False):
+                 shield_stopping: bool = False, stopping_margin: float = 0.0):
         self.rm = roadmap
         # The shield's approach test: False, a move that ends nearer a hand than the arm is
         # now; True, nearer than braking would leave it (see _apply_shield).
@@ -229,6 +229,9 @@ class HrcModel:
         # The shield also blocks a move from whose new speed the brake would pass within D_hum
         # of a hand (_cannot_stop_outside_d_hum).
         self.shield_stopping = shield_stopping
+        # Metres added to D_hum in that test: the world's arm stops later than the model's
+        # (it tracks the commanded stop from where it really is, off the roadmap edge).
+        self.stopping_margin = stopping_margin
         # With shield=True the model's arm obeys the same reactive shield the planner applies
         # to its decisions (see _apply_shield), so the search plans with the dynamics that are
         # executed instead of races the shield would stop.
@@ -391,7 +394,9 @@ class HrcModel:
             close_r = close[rows]
         block = appr | (close_r & (braked_clear > p.contact_margin + 0.03))
         if self.shield_stopping:
-            block |= stopping[rows] & self._cannot_stop_outside_d_hum(s2[rows]) & ~block
+            st = stopping[rows] & ~block
+            if st.any():
+                block[st] = self._cannot_stop_outside_d_hum(s2[rows[st]])
         r = rows[block]
         s2[r] = braked[block]
         rewards[r] = sub_rewards[block]
@@ -405,11 +410,16 @@ class HrcModel:
         1.2 m of arm motion per radian."""
         f = after[:, self.layout.SPEED]
         path = np.max(self.rm.vmax) * self.p.dt * (f * f / (2.0 * self.accel_per_step) + f)
-        return moved & (f > 0) & (clearance < self.p.d_hum + 1.2 * path)
+        return moved & (f > 0) & (clearance < self._stop_d_hum + 1.2 * path)
+
+    @property
+    def _stop_d_hum(self):
+        return self.p.d_hum + self.stopping_margin
 
     def _cannot_stop_outside_d_hum(self, after):
         """Rows whose arm, braking from the state after the move, would pass within D_hum of a
-        hand before it stands (the hands held where they are after the move).
+        hand before it stands (the hands held where they are after the move), D_hum grown by
+        `stopping_margin`.
 
         The shield's one-step test lets an arm close on a hand that stands (lingering at its
         can) at a speed from which it cannot stop in time; the stop from there is the brake's
@@ -427,7 +437,7 @@ class HrcModel:
             if not still.any():
                 break
             self._move_arm(x, goal, np.zeros(len(idx), bool), scratch)
-            out[idx] |= still & (self.min_hand_distance(x) < p.d_hum)
+            out[idx] |= still & (self.min_hand_distance(x) < self._stop_d_hum)
         return out
 
     def shield_filter(self, states, actions):
