@@ -33,6 +33,7 @@ PACKAGE = "hrc_planner"
 FRESH_JOINT_STATE_S = 0.12   # a watchdog stop is computed only from a joint state this recent
 STOP_LATENCY_S = 0.02        # from sending a stop to the world executing it (assumed)
 STOP_DECEL_FRACTION = 0.75   # of the acceleration limit, planned for a watchdog stop
+MAX_ALIGN_S = 0.5            # a trajectory is shifted by at most this (its planning + input age)
 
 # name: (type, description); defaults in config/planner.yaml
 PARAMS = {
@@ -166,7 +167,7 @@ def main(argv=None) -> int:
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     from hrc_planner import inputs
-    from hrc_planner.pomdp.planners import ALGORITHMS, PlannerInput
+    from hrc_planner.pomdp.planners import ALGORITHMS, PlannerInput, align_to_now
     from hrc_prm.robot import JOINT_NAMES
 
     def qos(depth, latched=False):
@@ -456,6 +457,7 @@ def main(argv=None) -> int:
             probs = [self.beliefs[h] if self.beliefs[h] is not None else remaining.astype(float)
                      for h in self.human_ids]
             true_goals = [self.goal_index.get(self.true_goal[h], -1) for h in self.human_ids]
+            planned_at = self.joint_stamp if self.joint_stamp else self.now_s()
             inp = PlannerInput(self.q.copy(), [self.hands[h] for h in self.human_ids],
                                remaining, probs, true_goals, qdot=self.qdot,
                                hand_velocities=[self.hand_vel[h] for h in self.human_ids])
@@ -468,7 +470,9 @@ def main(argv=None) -> int:
                 if reason:      # an input went stale while deciding: the decision is void
                     self.brake(reason)
                     return
-                self.command(dec.waypoints, dec.times)
+                # the trajectory from the joint state it was planned from, as from now
+                late = min(max(0.0, self.now_s() - planned_at), MAX_ALIGN_S)
+                self.command(*align_to_now(dec.waypoints, dec.times, late))
                 self._braking = False
                 self._brake_pending = ""
             target = self.goal_ids[dec.target] if dec.target >= 0 else ""

@@ -42,6 +42,23 @@ class Decision:
     stats: dict = field(default_factory=dict)
 
 
+def align_to_now(waypoints, times, elapsed: float, min_time: float = 0.01):
+    """The part of a decision's trajectory still ahead, `elapsed` seconds after the state it
+    was planned from (times from then become times from now).
+
+    A search takes most of a control step: sent with its planned times, the trajectory would
+    start a step late, and the tracker, already near the first way point, would crawl toward
+    it. Way points at or before `min_time` from now are dropped; if none is left, the last
+    one stays, due at `min_time` (a stop, where the tracker's limits pace the arm).
+    """
+    waypoints, times = np.asarray(waypoints, float), np.asarray(times, float)
+    ahead = times - max(0.0, float(elapsed))
+    keep = ahead > min_time
+    if not keep.any():
+        return waypoints[-1:].copy(), np.array([min_time])
+    return waypoints[keep].copy(), ahead[keep]
+
+
 class RoadmapLocator:
     """Where a measured configuration lies on the roadmap: (u, v, s), and its neighbours.
 
