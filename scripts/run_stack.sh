@@ -175,14 +175,17 @@ start_node world "$(exe hrc_sim world)" --ros-args -p "scenario:=$SCENARIO" \
 # The human holds still until every node that listens to the hand (world, belief tracker,
 # planner, recorder) has subscribed: the first reach is then planned for and recorded.
 HAND_SUBSCRIBERS=$(( 1 + RECORD ))
+BELIEF_SUBSCRIBERS=0   # the planner and the recorder on the belief tracker's topics
 if [ "$ALGORITHM" != none ]; then
+  BELIEF_SUBSCRIBERS=$(( 1 + RECORD ))
   HAND_SUBSCRIBERS=$(( HAND_SUBSCRIBERS + 2 ))
   start_node belief_tracker "$(exe hrc_belief belief_tracker)" --ros-args -p "human_ids:=['*']"
   start_node planner "$(exe hrc_planner planner)" --ros-args -p "scenario:=$SCENARIO" \
     -p "algorithm:=$ALGORITHM" -p "seed:=$SEED"
 fi
 start_node human "$(exe hrc_sim human)" --ros-args -p "scenario:=$SCENARIO" -p "seed:=$SEED" \
-  -p "wait_for_subscribers:=$HAND_SUBSCRIBERS" -p "wait_for_goal_subscribers:=$RECORD"
+  -p "wait_for_subscribers:=$HAND_SUBSCRIBERS" -p "wait_for_goal_subscribers:=$RECORD" \
+  -p "wait_for_belief_subscribers:=$BELIEF_SUBSCRIBERS"
 
 # --- wait until done, a node dies, or the timeout ---------------------------------------------
 STATUS=timeout

@@ -9,23 +9,16 @@ import subprocess
 from harness import REPO_ROOT
 
 
-def small_scenario(path):
-    """The default table with three of its six cans (a short episode), as a scenario file."""
-    text = (REPO_ROOT / "src" / "hrc_prm" / "hrc_prm" / "scenarios" / "default.yaml").read_text()
-    lines = [ln for ln in text.splitlines() if not any(f"id: can_{k}," in ln for k in (0, 2, 4))]
-    path.write_text("\n".join(lines).replace("name: default", "name: rec3") + "\n")
-    return path
-
-
 def test_run_stack_records_and_evaluates_the_run(tmp_path):
     from hrc_eval.bag import BagReader
 
     out = tmp_path / "run"
     env = dict(os.environ)
     env.pop("ROS_DOMAIN_ID", None)
-    scenario = small_scenario(tmp_path / "rec3.yaml")
+    # The default table: with three cans the arm cleared it in 2.4 s, before the recorder had
+    # found every topic (it polls the graph, and the planner does not wait for it).
     proc = subprocess.run([str(REPO_ROOT / "scripts" / "run_stack.sh"), "--skip-setup", "--seed", "1",
-                           "--scenario", str(scenario), "--timeout", "60", "--out", str(out)],
+                           "--scenario", "default", "--timeout", "60", "--out", str(out)],
                           capture_output=True, text=True, timeout=180, env=env)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert f"bag:    {out}/bag" in proc.stdout and f"report: {out}/eval/report.md" in proc.stdout
@@ -39,7 +32,7 @@ def test_run_stack_records_and_evaluates_the_run(tmp_path):
     # exact for one publisher per topic; several (/markers, /diagnostics) are an estimate
     assert sum(t["lost"] for t in stats["topics"].values() if t["lost_exact"]) == 0, stats
     assert sum(t["lost"] for t in stats["topics"].values()) <= 5, stats
-    assert sum(json.loads((out / "summary.json").read_text())["cans_by_agent"].values()) == 3
+    assert sum(json.loads((out / "summary.json").read_text())["cans_by_agent"].values()) == 6
     world = json.loads((out / "world_summary.json").read_text())
     m = json.loads((out / "eval" / "metrics.json").read_text())
     assert m["done"] == 1 and world["done"] is True
@@ -52,7 +45,13 @@ def test_run_stack_records_and_evaluates_the_run(tmp_path):
     # m in the runs tried, but a topic the recorder discovers late can miss the closest
     # moment; it cannot find one closer than the world (beyond the pairing's centimetre)
     assert m["min_separation_from_joints_m"] >= world["min_separation_m"] - 0.01
-    assert m["belief_accuracy"] is not None and m["decision_time_p50_s"] > 0
+    assert m["decision_time_p50_s"] > 0
+    # The ground truth was recorded from the human's first reach on (the recorder found the
+    # topic in time). Belief accuracy needs a reach the human finished: the arm may take all
+    # cans first, while the human reaches for its first (its can is then gone).
+    assert stats["topics"]["/human/true_goal"]["messages"] >= 1
+    if world["cans_by_agent"].get("human", 0) > 0:
+        assert m["belief_accuracy"] is not None
     assert (out / "eval" / "map.png").exists()
 
 

@@ -28,6 +28,8 @@ SPEC = [
           "subscribers (e.g. world, belief tracker, planner, recorder); 0: start at the first /scene"),
     Param("wait_for_goal_subscribers", int, "... and every true_goal topic this many (a recorder: "
           "the first reach's goal is then on record); 0: do not wait"),
+    Param("wait_for_belief_subscribers", int, "... and every /<human>/goal_belief topic this many "
+          "(a recorder: the belief during the first reach is then on record); 0: do not wait"),
     Param("erratic_switch_prob", float, "probability that a reach switches goal half-way"),
     Param("rate_hz", float, "hand points per second; each step is 1/rate_hz simulated s"),
     Param("max_catchup_steps", int, "most steps run in one tick when the timer lags wall time"),
@@ -146,6 +148,14 @@ def make_node():
                               f"holding the hands: {goal_have} of {goal_need} subscribers on "
                               f"the true_goal topics")
                 return False
+            belief_need = int(self.p["wait_for_belief_subscribers"])
+            if belief_need > 0:   # the belief tracker's topics, published by another node
+                belief_have = min(self.count_subscribers(f"/{h}/goal_belief") for h in self.pub_goal)
+                if belief_have < belief_need:
+                    self.throttle("waiting", self.get_logger().info,
+                                  f"holding the hands: {belief_have} of {belief_need} subscribers "
+                                  f"on the goal_belief topics")
+                    return False
             if have < need:
                 self.throttle("waiting", self.get_logger().info,
                               f"holding the hands: {have} of {need} subscribers on the hand topics")
