@@ -471,7 +471,7 @@ def main(argv=None) -> int:
                     self.brake(reason)
                     return
                 # the trajectory from the joint state it was planned from, as from now
-                late = min(max(0.0, self.now_s() - planned_at), MAX_ALIGN_S)
+                late = min(self.now_s() - planned_at, MAX_ALIGN_S)
                 self.command(*align_to_now(dec.waypoints, dec.times, late))
                 self._braking = False
                 self._brake_pending = ""

@@ -11,7 +11,7 @@
     start_delay: 0.5             # s after the first /scene before the first reach
     wait_for_subscribers: 0      # hold still until each hand topic has this many subscribers
     wait_for_goal_subscribers: 0 # ... and each true_goal topic this many (run_stack: the recorder)
-    wait_for_belief_subscribers: 0 # ... and each goal_belief topic this many (run_stack: the recorder)
+    wait_for_belief_subscribers: 0 # ... and each goal_belief topic this many (run_stack: planner + recorder)
     erratic_switch_prob: 0.0     # probability that a reach switches goal half-way
     rate_hz: 50.0                # hand points per second (fixed step 1/rate_hz)
     max_catchup_steps: 5         # steps run in one tick when the timer lags wall time

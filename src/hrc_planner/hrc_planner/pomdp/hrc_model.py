@@ -424,7 +424,7 @@ class HrcModel:
         The shield's one-step test lets an arm close on a hand that stands (lingering at its
         can) at a speed from which it cannot stop in time; the stop from there is the brake's
         own path, up to 1 / accel_per_step steps long."""
-        p, L = self.p, self.layout
+        L = self.layout
         out = np.zeros(len(after), dtype=bool)
         idx = np.nonzero(after[:, L.SPEED] > 0)[0]
         if idx.size == 0:
