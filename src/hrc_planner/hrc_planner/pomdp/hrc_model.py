@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hrc_planner.pomdp import kernels
 from hrc_planner.pomdp import rng as prng
 
 REACH, GRASP, CARRY, IDLE = 0, 1, 2, 3
@@ -249,6 +250,14 @@ class HrcModel:
         self.starts = np.asarray(human_starts, dtype=np.float64).reshape(-1, 3)
         self.n_humans = len(self.dropoffs)
         self.layout = StateLayout(self.n_humans, self.n_cans)
+        L = self.layout
+        self._arm_cols = np.array([L.U, L.V, L.S, L.SPEED, L.HEADING, L.cans0], dtype=np.int64)
+        self._hand_cols = np.array([c for h in range(self.n_humans)
+                                    for c in range(L.hand(h).start, L.hand(h).stop)], dtype=np.int64)
+        self._human_cols = np.array([L.HUMAN0 + L.PER_HUMAN * h for h in range(self.n_humans)],
+                                    dtype=np.int64)
+        self._goal_cols = np.array([L.goal(h) for h in range(self.n_humans)], dtype=np.int64)
+        self._phase_cols = np.array([L.phase(h) for h in range(self.n_humans)], dtype=np.int64)
         # Path speed change per step, as a fraction of the speed limit: the joint acceleration
         # limit over the speed limit (the tightest joint), times dt.
         self.accel_per_step = float(np.min(roadmap.amax / roadmap.vmax) * self.p.dt)
@@ -265,7 +274,8 @@ class HrcModel:
             raise ValueError(f"leaf_value must be 'race' or 'rollout', got {leaf_value!r}")
         self.lower_bound = self.leaf_lower_bound if leaf_value == "race" else None
         # Steps from each can's grasp node to every other can along the cached paths.
-        self.goal_to_goal_steps = np.ceil(gt.T / self.p.dt - 1e-9)  # [from, to]
+        self.goal_to_goal_steps = np.ascontiguousarray(np.ceil(gt.T / self.p.dt - 1e-9))  # [from, to]
+        self._time_to_cans = np.ascontiguousarray(roadmap.time_to_goal[:self.n_cans])
         width = 3 * (1 + self.n_humans) + self.n_cans
         self._obs_mult = np.random.default_rng(0x0B5).integers(1, 2**62, size=width, dtype=np.int64) | 1
 
@@ -285,17 +295,19 @@ class HrcModel:
 
     def arm_hand_distance(self, states, h: int):
         """Clearance (m) between the arm's capsules and hand h's sphere, (K,)."""
-        u, v, s = self.arm_position(states)
-        c_u = self.rm.sphere_c[u]
-        c = c_u + s[:, None, None] * (self.rm.sphere_c[v] - c_u)
-        diff = c - states[:, self.layout.hand(h)][:, None, :]
-        d = np.sqrt(np.einsum("kpi,kpi->kp", diff, diff)) - self.rm.sphere_r[None, :]
-        return d.min(axis=1) - self.p.hand_radius
+        return self._clearance(states, states[:, self.layout.hand(h)][:, None, :])
 
     def min_hand_distance(self, states):
+        """Clearance (m) between the arm and the nearest hand, (K,) (inf with no hands)."""
         if self.n_humans == 0:
             return np.full(len(states), np.inf)
-        return np.min([self.arm_hand_distance(states, h) for h in range(self.n_humans)], axis=0)
+        return self._clearance(states, states[:, self._hand_cols].reshape(len(states), self.n_humans, 3))
+
+    def _clearance(self, states, hands):
+        u, v, s = self.arm_position(states)
+        return kernels.hand_clearance(u, v, np.ascontiguousarray(s), self.rm.sphere_c,
+                                      self.rm.sphere_r, np.ascontiguousarray(hands),
+                                      self.p.hand_radius)
 
     def remaining(self, states):
         return states[:, self.layout.cans] > 0.5
@@ -320,9 +332,7 @@ class HrcModel:
 
         # Humans, after the arm: the robot wins a can both reach in the same step.
         if self.n_humans:
-            draws = prng.uniforms(randoms, 8 * self.n_humans)
-            for h in range(self.n_humans):
-                self._step_human(s2, h, draws[:, 8 * h:8 * h + 8])
+            self._step_humans(s2, prng.uniforms(randoms, 8 * self.n_humans))
 
         # Penalties at the new position.
         if self.n_humans:
@@ -465,125 +475,30 @@ class HrcModel:
         and turning back on an edge first brakes to (near) rest. So a brake is not instant,
         as on the real arm: a moving arm near a hand keeps paying R_hum while it stops.
         """
-        p, L, rm = self.p, self.layout, self.rm
+        rm = self.rm
+        return kernels.move_arm(s2, np.ascontiguousarray(goal, dtype=np.int64),
+                                np.ascontiguousarray(valid_goal, dtype=np.bool_),
+                                rewards, rm.nodes, rm.vmax, rm.dist, rm.next_hop, rm.goal_nodes,
+                                rm.node_goal, self._arm_cols, self.accel_per_step, self.p.dt,
+                                self.max_hops, self.p.rewards.goal)
+
+    def _step_humans(self, s2, draws):
+        """Every hand's step, in place: hrc_sim's human model, with 8 of the uniforms `draws`
+        (K, 8 H) per hand (6 for the noise, one for the next can's choice).
+
+        A hand reaches for its goal in a straight line at its speed with Gaussian noise,
+        lingers at the can (which it takes on arrival within D_g), carries it to its drop-off
+        and pauses there, then picks a remaining can uniformly; so does a hand whose can is
+        taken from under it.
+        """
+        p, hm = self.p, self.p.human
         k = len(s2)
-        u, v, s = self.arm_position(s2)
-        f = s2[:, L.SPEED]
-        heading = s2[:, L.HEADING].astype(np.int64)
-        dv = self.accel_per_step
-        # Which path to follow this step, and the new speed.
-        mid = v != u
-        g_safe = np.clip(goal, 0, self.n_targets - 1)
-        w = rm.edge_length(u, v)
-        fwd = (1.0 - s) * w + rm.dist[g_safe, v]
-        back = s * w + rm.dist[g_safe, u]
-        turn = valid_goal & mid & (back < fwd)
-        can_turn = f <= dv + 1e-9
-        go = valid_goal & (~turn | can_turn)
-        path_goal = np.where(go, goal, heading)
-        f_new = np.where(go, np.minimum(1.0, np.where(turn, dv, f + dv)), np.maximum(0.0, f - dv))
-        f_new = np.where(f_new < 1e-9, 0.0, f_new)   # no creeping on rounding residue
-        flip = go & turn
-        u, v = np.where(flip, v, u), np.where(flip, u, v)
-        s = np.where(flip, 1.0 - s, s)
-        f_start = np.where(flip, 0.0, f)
-        # Seconds of limit-speed motion: ramp from f_start to f_new at the acceleration limit,
-        # then hold f_new for the rest of the step (exact for a trapezoidal speed profile).
-        rate = dv / p.dt
-        t_ramp = np.minimum(np.abs(f_new - f_start) / rate, p.dt) if np.isfinite(rate) else 0.0
-        budget = 0.5 * (f_start + f_new) * t_ramp + f_new * (p.dt - t_ramp)
-        active = (budget > 1e-12) & (path_goal >= 0)
-        budget = np.where(active, budget, 0.0)
-        f_new = np.where(active | go, f_new, 0.0)
-        start_cfg = rm.nodes[u] + s[:, None] * (rm.nodes[v] - rm.nodes[u])
-        pg = np.clip(path_goal, 0, self.n_targets - 1)
-        rows_all = np.arange(k)
-        for _ in range(self.max_hops):
-            at_node = active & (u == v)
-            arrived = at_node & (u == rm.goal_nodes[pg])
-            active &= ~arrived
-            need_hop = at_node & active
-            nh = rm.next_hop[pg, u]
-            stuck = need_hop & (nh < 0)
-            active &= ~stuck
-            need_hop &= ~stuck
-            v = np.where(need_hop, nh, v)
-            s = np.where(need_hop, 0.0, s)
-            if not active.any():
-                break
-            t_edge = np.maximum(rm.edge_time(u, v), 1e-9)
-            left = (1.0 - s) * t_edge
-            finish = active & (budget >= left)
-            partial = active & ~finish
-            s = np.where(partial, s + budget / t_edge, s)
-            budget = np.where(finish, budget - left, np.where(partial, 0.0, budget))
-            u = np.where(finish, v, u)
-            s = np.where(finish, 0.0, s)
-            # Passing the grasp node of a remaining can takes that can.
-            ng = np.where(finish, rm.node_goal[u], -1)
-            take = ng >= 0
-            if take.any():
-                rows = rows_all[take]
-                cols = L.cans0 + ng[take]
-                still = s2[rows, cols] > 0.5
-                s2[rows[still], cols[still]] = 0.0
-                rewards[rows[still]] += p.rewards.goal
-            active &= budget > 1e-12
-        end_cfg = rm.nodes[u] + s[:, None] * (rm.nodes[v] - rm.nodes[u])
-        moved = np.any(np.abs(end_cfg - start_cfg) > 1e-9, axis=1)
-        # An arm that reached its goal node or a dead end is at rest there.
-        f_new = np.where(moved, f_new, 0.0)
-        s2[:, L.U], s2[:, L.V], s2[:, L.S] = u, v, s
-        s2[:, L.SPEED] = f_new
-        s2[:, L.HEADING] = np.where(go, goal, heading)
-        return moved
-
-    def _step_human(self, s2, h, u):
-        p, L = self.p, self.layout
-        hm = p.human
-        k = len(s2)
-        pos = s2[:, L.hand(h)]
-        goal = s2[:, L.goal(h)].astype(np.int64)
-        phase = s2[:, L.phase(h)].astype(np.int64)
-        timer = s2[:, L.timer(h)] - p.dt
-        remaining = self.remaining(s2)
-        noise = prng.normals(u[:, :6]) * (hm.noise * np.sqrt(p.dt))
-        pick = u[:, 6]
-
-        # Reaching for a can that is gone: pick another remaining can.
-        gone = (phase == REACH) & ~remaining[np.arange(k), np.clip(goal, 0, self.n_cans - 1)]
-        # Idle after a drop-off: start the next reach once the pause is over.
-        restart = (phase == IDLE) & (timer <= 0)
-        if gone.any() or restart.any():
-            goal = np.where(gone | restart, _choose_remaining(remaining, pick), goal)
-        phase = np.where(restart, REACH, phase)
-        no_goal = goal < 0
-        phase = np.where((phase == REACH) & no_goal, IDLE, phase)
-
-        target = np.where((phase == CARRY)[:, None], self.dropoffs[h][None, :],
-                          self.rm.goal_points[np.clip(goal, 0, self.n_cans - 1)])
-        moving = (phase == REACH) | (phase == CARRY)
-        delta = target - pos
-        dist = np.linalg.norm(delta, axis=1)
-        stride = np.minimum(hm.speed * p.dt, dist)
-        unit = delta / np.maximum(dist, 1e-12)[:, None]
-        new_pos = np.where(moving[:, None], pos + unit * stride[:, None] + noise, pos)
-        left = np.linalg.norm(target - new_pos, axis=1)
-
-        grasp = (phase == REACH) & (left <= p.d_g) & ~no_goal
-        rows = np.nonzero(grasp)[0]
-        s2[rows, L.cans0 + goal[rows]] = 0.0
-        phase = np.where(grasp, GRASP, phase)
-        timer = np.where(grasp, hm.linger, timer)
-        carry = (phase == GRASP) & (timer <= 0) & ~grasp
-        phase = np.where(carry, CARRY, phase)
-        dropped = (phase == CARRY) & (left <= 0.02) & ~carry
-        phase = np.where(dropped, IDLE, phase)
-        timer = np.where(dropped, hm.drop_pause, timer)
-        s2[:, L.hand(h)] = new_pos
-        s2[:, L.goal(h)] = goal
-        s2[:, L.phase(h)] = phase
-        s2[:, L.timer(h)] = timer
+        per_hand = draws.reshape(k, self.n_humans, 8)
+        noise = prng.normals(per_hand[:, :, :6]) * (hm.noise * np.sqrt(p.dt))
+        kernels.step_humans(s2, np.ascontiguousarray(noise), np.ascontiguousarray(per_hand[:, :, 6]),
+                            self._human_cols, self.layout.cans0, self.n_cans,
+                            self.rm.goal_points, self.dropoffs, hm.speed * p.dt, p.dt, p.d_g,
+                            hm.linger, hm.drop_pause)
 
     def observe(self, states):
         """Grid cells of the end effector and every hand, and the remaining cans, as one code."""
@@ -597,12 +512,7 @@ class HrcModel:
     # -- bounds and default policy ---------------------------------------------------------
     def steps_to_goals(self, states):
         """(K, G) control steps to reach each can along its roadmap path from where the arm is."""
-        u, v, s = self.arm_position(states)
-        rm = self.rm
-        tt = rm.time_to_goal[:self.n_cans]
-        t_u = tt[:, u].T + (s * rm.edge_time(u, v))[:, None]
-        t_v = tt[:, v].T + ((1.0 - s) * rm.edge_time(u, v))[:, None]
-        return np.ceil(np.minimum(t_u, t_v) / self.p.dt - 1e-9)
+        return self._steps(states, with_ramp=False)
 
     def arrival_steps(self, states):
         """(K, G) control steps to each can from the arm's place *and speed*.
@@ -612,16 +522,14 @@ class HrcModel:
         rollout policy and the leaf value so that a change of target costs what it costs the
         real arm (the upper bound keeps the optimistic steps_to_goals).
         """
-        L, rm = self.layout, self.rm
-        base = self.steps_to_goals(states)
+        return self._steps(states, with_ramp=True)
+
+    def _steps(self, states, with_ramp):
         u, v, s = self.arm_position(states)
-        f = states[:, L.SPEED]
-        dv = min(self.accel_per_step, 1.0)
-        tt = rm.time_to_goal[:self.n_cans]
-        w = rm.edge_time(u, v)
-        turn = (u != v)[:, None] & ((s * w)[:, None] + tt[:, u].T < ((1.0 - s) * w)[:, None] + tt[:, v].T)
-        ramp = np.where(turn, (f / dv + 0.5 / dv)[:, None], (0.5 * (1.0 - f) / dv)[:, None])
-        return base + np.ceil(ramp - 1e-9)
+        return kernels.steps_to_goals(u, v, np.ascontiguousarray(s),
+                                      np.ascontiguousarray(states[:, self.layout.SPEED]),
+                                      self._time_to_cans, self.rm.nodes, self.rm.vmax, self.p.dt,
+                                      min(self.accel_per_step, 1.0), with_ramp)
 
     def default_action(self, states, depth=0, groups=None):
         """The paper's rollout policy: follow the roadmap to a can, stop while a hand is near.
@@ -690,53 +598,23 @@ class HrcModel:
         from that can's grasp node. The first `cans_ahead` cans of the plan are counted, with
         R_t for every step until the last of them. Interactions near the hand are left to the
         tree, which simulates them step by step, so this is an estimate of the rollout value,
-        not a strict bound; it costs a few vectorized operations instead of a rollout.
+        not a strict bound; it costs one pass over the plan's cans instead of a rollout.
         """
-        k = len(states)
-        rows = np.arange(k)
-        g = self.discount
-        remaining = self.remaining(states).copy()
-        steps = np.where(remaining, self.arrival_steps(states), np.inf)
-        human_eta = np.full((k, self.n_cans), np.inf)
+        L = self.layout
+        hp = self.p.human
         # A race the arm loses leaves it next to the hand, which the shield does not let it
         # move near: it goes on only when the hand has lingered and carried its can D_far away.
-        human_free = np.zeros((k, self.n_cans))
-        hold_steps = (np.ceil(self.p.human.linger / self.p.dt) + np.ceil(self.p.d_far / (self.p.human.speed * self.p.dt))
+        hold_steps = (np.ceil(hp.linger / self.p.dt) + np.ceil(self.p.d_far / (hp.speed * self.p.dt))
                       if self.lost_race_waits else 0.0)
-        speed_steps = self.p.human.speed * self.p.dt
-        for h in range(self.n_humans):
-            L = self.layout
-            goal = states[:, L.goal(h)].astype(np.int64)
-            reaching = (states[:, L.phase(h)] == REACH) & (goal >= 0)
-            gi = np.clip(goal, 0, self.n_cans - 1)
-            d = np.linalg.norm(self.rm.goal_points[gi] - states[:, L.hand(h)], axis=1)
-            eta = np.where(reaching, np.ceil(np.maximum(d - self.p.d_g, 0.0) / speed_steps), np.inf)
-            human_eta[rows, gi] = np.minimum(human_eta[rows, gi], eta)
-            human_free[rows, gi] = np.maximum(human_free[rows, gi], np.where(reaching, eta + hold_steps, 0.0))
-        value = np.zeros(k)
-        clock = np.zeros(k)
-        heading = states[:, self.layout.HEADING].astype(np.int64)
-        committed = (heading >= 0) & (heading < self.n_cans)
-        committed &= np.isfinite(steps[rows, np.clip(heading, 0, self.n_cans - 1)])
-        committed &= self.commit_heading
-        for i in range(min(cans_ahead, self.n_cans)):
-            nxt = np.argmin(steps, axis=1)
-            if i == 0:
-                nxt = np.where(committed, heading, nxt)
-            t = steps[rows, nxt]
-            ok = np.isfinite(t)
-            if not ok.any():
-                break
-            gets = ok & (t < human_eta[rows, nxt])
-            value += np.where(gets, self.p.rewards.goal * g ** np.maximum(t - 1, 0), 0.0)
-            t = np.where(ok & ~gets, np.maximum(t, human_free[rows, nxt]), t)
-            clock = np.where(ok, t, clock)
-            remaining[rows[ok], nxt[ok]] = False
-            steps = np.where(remaining & ok[:, None],
-                             t[:, None] + self.goal_to_goal_steps[nxt], np.where(ok[:, None], steps, np.inf))
-            steps = np.where(remaining, steps, np.inf)
-        value += self.p.rewards.time * (1.0 - g ** clock) / (1.0 - g)
-        return value
+        k = len(states)
+        goals = states[:, self._goal_cols].astype(np.int64).reshape(k, self.n_humans)
+        reaching = (states[:, self._phase_cols].reshape(k, self.n_humans) == REACH) & (goals >= 0)
+        hands = np.ascontiguousarray(states[:, self._hand_cols].reshape(k, self.n_humans, 3))
+        return kernels.race_value(
+            self.arrival_steps(states), np.ascontiguousarray(self.remaining(states)),
+            states[:, L.HEADING].astype(np.int64), self.commit_heading, goals, reaching, hands,
+            self.rm.goal_points, self.goal_to_goal_steps, self.p.d_g, hp.speed * self.p.dt,
+            float(hold_steps), self.discount, self.p.rewards.goal, self.p.rewards.time, cans_ahead)
 
     # -- belief ----------------------------------------------------------------------------
     def set_belief_source(self, source):
@@ -784,12 +662,3 @@ class HrcModel:
                 x[:, L.goal(h)] = int(np.argmin(np.where(rem, d, np.inf)))
                 x[:, L.timer(h)] = 0.5 * self.p.human.linger
         return x
-
-
-def _choose_remaining(remaining, u):
-    """Index of a uniformly chosen remaining can per row (-1 when none remain)."""
-    n_rem = remaining.sum(axis=1)
-    rank = np.minimum(np.floor(u * n_rem), np.maximum(n_rem - 1, 0)).astype(np.int64)
-    csum = np.cumsum(remaining, axis=1)
-    choice = np.argmax(csum > rank[:, None], axis=1)
-    return np.where(n_rem > 0, choice, -1)
