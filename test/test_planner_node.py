@@ -100,8 +100,9 @@ def test_planner_help_lists_parameters_without_ros():
         assert name in out.stdout
 
 
-def test_the_node_ships_the_decision_rules_the_runner_measures():
-    """config/planner.yaml gives the node the same decision rules as the runner's defaults."""
+def test_the_node_ships_the_decision_rules_and_search_budget_the_runner_measures():
+    """config/planner.yaml gives the node the same decision rules, trial budget and search
+    size as the runner's defaults (the node adds a wall-time cap)."""
     from dataclasses import asdict
 
     from hrc_eval.episode import EpisodeConfig
@@ -109,8 +110,14 @@ def test_the_node_ships_the_decision_rules_the_runner_measures():
     from hrc_planner.pomdp.decision_rules import DecisionRules
 
     shipped = asdict(DecisionRules())
-    assert DecisionRules.from_mapping(defaults()) == DecisionRules()
-    assert {k: v for k, v in asdict(EpisodeConfig()).items() if k in shipped} == shipped
+    node = defaults()
+    assert DecisionRules.from_mapping(node) == DecisionRules()
+    runner = EpisodeConfig()
+    assert {k: v for k, v in asdict(runner).items() if k in shipped} == shipped
+    assert node["trials_per_step"] == runner.trials_per_step
+    assert (node["num_scenarios"], node["search_depth"], node["pruning"]) == (
+        runner.num_scenarios, runner.search_depth, runner.pruning)
+    assert 0 < node["time_budget_s"] < node["control_period_s"]
 
 
 def test_planner_rejects_an_unknown_algorithm(ros_graph):

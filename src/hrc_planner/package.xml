@@ -3,11 +3,12 @@
 <package format="3">
   <name>hrc_planner</name>
   <version>0.1.0</version>
-  <description>Online POMDP planning for hrc: a generic DESPOT solver (pure Python + numpy), benchmark problems, and (later) the HRC model and planner node.</description>
+  <description>Online POMDP planning for hrc: a generic DESPOT solver (pure Python + numpy), benchmark problems, the HRC table-clearing POMDP (its inner loops compiled with numba) and the planner node.</description>
   <maintainer email="hrc@example.org">hrc developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hrc_msgs</exec_depend>
   <exec_depend>hrc_prm</exec_depend>

@@ -25,7 +25,8 @@ class EpisodeConfig:
     control_dt: float = 0.1          # s, planner period
     hand_rate_hz: float = 20.0       # belief updates per second
     # DESPOT: a trial budget makes results independent of the machine's load; None uses time.
-    trials_per_step: int | None = 40
+    # 12 is the planner node's (hrc_planner/config/planner.yaml; tested to match).
+    trials_per_step: int | None = 12
     time_per_step_s: float | None = None
     num_scenarios: int = 48
     search_depth: int = 40

@@ -4,8 +4,11 @@
     scenario: default
     algorithm: despot
     control_period_s: 0.1
+    # DESPOT stops at 12 trials or after 70 ms, whichever comes first: 12 trials is what the
+    # experiment runner measures (more trials were not better, src/hrc_planner/README.md,
+    # "Trial budget"); the wall budget keeps a loaded machine inside the 0.1 s step.
     time_budget_s: 0.07
-    trials_per_step: 0
+    trials_per_step: 12
     num_scenarios: 48
     search_depth: 40
     pruning: 0.0

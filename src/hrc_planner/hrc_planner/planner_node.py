@@ -40,8 +40,8 @@ PARAMS = {
     "scenario": (str, "scenario name or YAML path (must match the world's)"),
     "algorithm": (str, "despot | predict_then_act | greedy | oracle (oracle reads /<human>/true_goal)"),
     "control_period_s": (float, "control step, s"),
-    "time_budget_s": (float, "DESPOT wall-time budget per decision, s (0: use trials_per_step)"),
-    "trials_per_step": (int, "DESPOT trial budget per decision (0: use time_budget_s)"),
+    "time_budget_s": (float, "DESPOT wall-time budget per decision, s (0: none; with trials_per_step the first reached ends the search)"),
+    "trials_per_step": (int, "DESPOT trial budget per decision (0: none, time_budget_s alone)"),
     "num_scenarios": (int, "DESPOT scenarios K"),
     "search_depth": (int, "DESPOT search depth (steps)"),
     "pruning": (float, "DESPOT pruning constant lambda"),
@@ -138,6 +138,7 @@ def build_planner(p: dict, log=print):
     model = HrcModel(RoadmapArrays.from_roadmap(roadmap, robot, sc),
                      [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
                      **rules.model_options())
+    log(f"model kernels ready in {model.warm_up():.1f} s (compiled on the first run, then cached)")
     planner = make_planner(
         p["algorithm"], model, roadmap,
         config=DespotConfig(num_scenarios=p["num_scenarios"], search_depth=p["search_depth"],

@@ -377,3 +377,36 @@ def test_the_stopping_margin_brakes_a_move_whose_stop_ends_just_outside_d_hum():
     assert m.shield_filter(x, np.array([1]))[0] == 1                  # stops outside D_hum
     m.stopping_margin = 0.03
     assert m.shield_filter(x, np.array([1]))[0] == m.brake_action     # not outside D_hum + 3 cm
+
+
+def test_the_hand_clearance_errs_on_the_safe_side_of_the_capsules_by_at_most_the_cover_error():
+    """The model's clearance (covering spheres, compiled) against the exact capsule distance,
+    for slanted capsules at the roadmap nodes and two hands anywhere around them."""
+    rng = np.random.default_rng(3)
+    base = line_roadmap()
+    n, links = len(base.nodes), 3
+    cap_a = rng.uniform(-0.5, 0.5, (n, links, 3))
+    cap_b = cap_a + rng.uniform(-0.3, 0.3, (n, links, 3))
+    radii = np.array([0.06, 0.05, 0.04])
+    rm = RoadmapArrays(base.nodes, base.ee, base.dist, base.next_hop, base.goal_nodes,
+                       base.goal_points, base.vmax, cap_a, cap_b, radii, base.clearance)
+    m = HrcModel(rm, [(0, 0, 0), (0, 0, 0)], [(0, 0, 0), (0, 0, 0)], ModelParams())
+    k = 400
+    x = np.zeros((k, m.layout.width))
+    x[:, m.layout.U] = x[:, m.layout.V] = rng.integers(0, n, k)
+    for h in range(2):
+        x[:, m.layout.hand(h)] = rng.uniform(-0.8, 0.8, (k, 3))
+    exact = np.full(k, np.inf)
+    for h in range(2):
+        p = x[:, m.layout.hand(h)][:, None, :]
+        u = x[:, m.layout.U].astype(int)
+        a, b = cap_a[u], cap_b[u]
+        t = np.clip(np.einsum("kli,kli->kl", p - a, b - a) / np.einsum("kli,kli->kl", b - a, b - a), 0, 1)
+        d = np.linalg.norm(p - (a + t[..., None] * (b - a)), axis=2) - radii
+        exact = np.minimum(exact, d.min(axis=1) - m.p.hand_radius)
+    got = m.min_hand_distance(x)
+    assert np.all(got <= exact + 1e-12)
+    assert np.all(got >= exact - (np.sqrt(2) - 1) * radii.max() - 1e-12)
+    assert np.mean(got < exact - 1e-3) > 0.5   # the cover's error is there, not zero
+    one = m.arm_hand_distance(x, 1)
+    assert np.all(got <= one) and np.any(got < one)

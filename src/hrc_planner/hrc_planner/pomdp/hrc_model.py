@@ -450,6 +450,28 @@ class HrcModel:
             out[idx] |= still & (self.min_hand_distance(x) < self._stop_d_hum)
         return out
 
+    def warm_up(self) -> float:
+        """Compile (or load from numba's cache) every kernel the search uses, by stepping a
+        made-up state once; returns the seconds it took. A planner node calls it before its
+        first control step, which would otherwise wait for the compiler."""
+        import time
+        t0 = time.perf_counter()
+        L = self.layout
+        x = np.zeros((2, L.width))
+        x[:, L.U] = x[:, L.V] = self.rm.goal_nodes[0]
+        x[:, L.HEADING] = -1
+        x[:, L.SPEED] = [0.0, 1.0]
+        x[:, L.cans] = 1.0
+        for h in range(self.n_humans):
+            x[:, L.hand(h)] = self.starts[h]
+        self.shield_filter(x, np.zeros(2, dtype=np.int64))
+        self.step(x, 0, np.full(2, 0.5))
+        self._cannot_stop_outside_d_hum(x)
+        self.leaf_lower_bound(x)
+        self.upper_bound(x)
+        self.default_action(x)
+        return time.perf_counter() - t0
+
     def shield_filter(self, states, actions):
         """The actions the shield lets through (each blocked move becomes SB), judged with
         the hands moving as the model expects them to (noise-free draws)."""
