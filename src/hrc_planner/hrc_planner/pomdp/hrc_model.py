@@ -218,7 +218,7 @@ class HrcModel:
                  shield_stopping: bool = False, stopping_margin: float = 0.0):
         self.rm = roadmap
         # The shield's approach test: False, a move that ends nearer a hand than the arm is
-        # now; True, nearer than braking would leave it (see _apply_shield).
+        # now; True, nearer than braking would leave it (see kernels.step).
         self.shield_relative = shield_relative
         # With shield_relative: may an arm just outside D_hum back away from a hand (True),
         # or does it stand (False: fewer moves next to a hand, fewer separation violations)?
@@ -228,13 +228,13 @@ class HrcModel:
         # leads to the same nearest-first plan and the root's values differ by noise alone.
         self.commit_heading = commit_heading
         # The shield also blocks a move from whose new speed the brake would pass within D_hum
-        # of a hand (_cannot_stop_outside_d_hum).
+        # of a hand (kernels._cannot_stop).
         self.shield_stopping = shield_stopping
         # Metres added to D_hum in that test: the world's arm stops later than the model's
         # (it tracks the commanded stop from where it really is, off the roadmap edge).
         self.stopping_margin = stopping_margin
         # With shield=True the model's arm obeys the same reactive shield the planner applies
-        # to its decisions (see _apply_shield), so the search plans with the dynamics that are
+        # to its decisions (see kernels.step), so the search plans with the dynamics that are
         # executed instead of races the shield would stop.
         self.shield = shield
         self.lost_race_waits = lost_race_waits
@@ -251,16 +251,19 @@ class HrcModel:
         self.n_humans = len(self.dropoffs)
         self.layout = StateLayout(self.n_humans, self.n_cans)
         L = self.layout
-        self._arm_cols = np.array([L.U, L.V, L.S, L.SPEED, L.HEADING, L.cans0], dtype=np.int64)
         self._hand_cols = np.array([c for h in range(self.n_humans)
                                     for c in range(L.hand(h).start, L.hand(h).stop)], dtype=np.int64)
         self._human_cols = np.array([L.HUMAN0 + L.PER_HUMAN * h for h in range(self.n_humans)],
                                     dtype=np.int64)
+        self._step_cols = np.array([L.U, L.V, L.S, L.SPEED, L.HEADING, L.cans0, L.step_col],
+                                   dtype=np.int64)
         self._goal_cols = np.array([L.goal(h) for h in range(self.n_humans)], dtype=np.int64)
         self._phase_cols = np.array([L.phase(h) for h in range(self.n_humans)], dtype=np.int64)
         # Path speed change per step, as a fraction of the speed limit: the joint acceleration
         # limit over the speed limit (the tightest joint), times dt.
         self.accel_per_step = float(np.min(roadmap.amax / roadmap.vmax) * self.p.dt)
+        # Steps of a brake from full speed (the stopping test's horizon).
+        self._stop_steps = int(np.ceil(1.0 / self.accel_per_step - 1e-9))
         self.max_hops = max_hops
         # Fewest steps between two different goals (for the upper bound's later cans).
         gt = roadmap.time_to_goal[:self.n_cans][:, roadmap.goal_nodes[:self.n_cans]]
@@ -314,141 +317,43 @@ class HrcModel:
 
     # -- the generative model --------------------------------------------------------------
     def step(self, states, action, randoms):
-        p, L, rm = self.p, self.layout, self.rm
-        k = len(states)
-        s2 = states.copy()
-        act = np.broadcast_to(np.asarray(action, dtype=np.int64), (k,))
-        rewards = np.full(k, p.rewards.time)
-        remaining = self.remaining(s2)
-        goal = np.minimum(act, self.n_targets - 1)
-        valid_goal = (act < self.n_cans) & remaining[np.arange(k), np.minimum(act, self.n_cans - 1)]
-        if self.home_action is not None:
-            valid_goal |= act == self.home_action
-        brake = ~valid_goal
-        rewards[brake] += p.rewards.brake
-        flags_before = s2[:, L.cans].copy()
-        moved = self._move_arm(s2, goal, valid_goal, rewards)
-        arm_took = (flags_before > 0.5) & (s2[:, L.cans] < 0.5)
+        """One step of every scenario row: (next states, rewards, observations, terminal).
 
-        # Humans, after the arm: the robot wins a can both reach in the same step.
-        if self.n_humans:
-            self._step_humans(s2, prng.uniforms(randoms, 8 * self.n_humans))
-
-        # Penalties at the new position.
-        if self.n_humans:
-            clearance = self.min_hand_distance(s2)
-            self.last_blocked = np.zeros(k, dtype=bool)
-            if self.shield:
-                self._apply_shield(states, s2, moved, arm_took, goal, rewards, clearance)
-            # R_hum for a moving arm within D_hum (the paper), and also for touching a hand
-            # while standing: the simulated human does not avoid the arm, so standing in its
-            # way is no excuse (the robot can retreat).
-            rewards[(moved & (clearance < p.d_hum)) | (clearance < p.contact_margin)] += p.rewards.human
-        un, vn, sn = self.arm_position(s2)
-        clear = np.minimum(rm.clearance[un], np.where(sn > 0, rm.clearance[vn], np.inf))
-        rewards[clear < p.d_obs] += p.rewards.obstacle
-        s2[:, L.step_col] += 1
-        terminal = ~self.remaining(s2).any(axis=1)
-        return s2, rewards, self.observe(s2), terminal
-
-    def _apply_shield(self, states, s2, moved, arm_took, goal, rewards, clearance):
-        """The reactive shield inside the model, in place on the stepped states `s2`.
-
-        The same rule the planner applies to its decisions (shield_filter): a move whose
-        new position is within D_far of a hand (the hands moved as the model moves them)
-        and closer than before becomes SB; so does any move while the arm is within
-        D_hum + 3 cm of a hand, unless the hand would touch the standing arm. A blocked row
-        is re-stepped as SB from where the arm was, its humans as they moved, the cans the
-        move took put back; rewards and `clearance` are updated, `last_blocked` records it.
-        With `shield_relative` a move within D_far is an approach only if it ends nearer the
-        hand than braking would, and a move in the band D_hum .. D_hum + 3 cm that stays
-        outside D_hum and ends farther than now and than braking is let through.
+        The arm moves one control step toward the can (or home) of `action`, or brakes (SB, or
+        a can that is gone: R_SB); then the hands move (hrc_sim's human model, noise from
+        `randoms`). With `shield` the model's arm obeys the planner's reactive shield (a
+        blocked move is executed as SB; `last_blocked` says which rows). Rewards: R_t, R_goal
+        for a can the arm takes, R_hum for a moving arm within D_hum of a hand or a hand
+        touching the standing arm, R_obs within D_obs of the table or a can. The rules in
+        detail: kernels.step, their one implementation.
         """
-        p, L = self.p, self.layout
-        now = self.min_hand_distance(states)
-        if self.shield_relative:
-            # Judged against braking, with the hands moved alike: only a move that ends
-            # nearer the hand than the brake would is an approach. (Against `now`, a hand
-            # walking toward the arm makes every move an approach, even one away from it.)
-            approach = moved & (clearance < p.d_far)
+        k = len(states)
+        act = np.ascontiguousarray(np.broadcast_to(np.asarray(action, dtype=np.int64), (k,)))
+        h = self.n_humans
+        if h:
+            draws = prng.uniforms(randoms, 8 * h).reshape(k, h, 8)
+            noise = prng.normals(draws[:, :, :6]) * (self.p.human.noise * np.sqrt(self.p.dt))
+            picks = np.ascontiguousarray(draws[:, :, 6])
         else:
-            approach = moved & (clearance < p.d_far) & (clearance < now)
-        close = moved & ~approach & (np.minimum(now, clearance) < p.d_hum + 0.03)
-        cand = approach | close
-        stopping = (self._stopping_candidates(s2, moved, clearance) if self.shield_stopping
-                    else np.zeros_like(cand))
-        cand = cand | stopping
-        if not cand.any():
-            return
-        rows = np.nonzero(cand)[0]
-        sub = states[rows].copy()
-        sub_rewards = np.full(len(rows), p.rewards.time + p.rewards.brake)
-        sub_moved = self._move_arm(sub, goal[rows], np.zeros(len(rows), bool), sub_rewards)
-        arm_cols = [L.U, L.V, L.S, L.SPEED, L.HEADING]
-        braked = s2[rows].copy()
-        braked[:, arm_cols] = sub[:, arm_cols]
-        braked[:, L.cans] = np.where(arm_took[rows], 1.0, braked[:, L.cans])
-        braked_clear = self.min_hand_distance(braked)
-        appr = approach[rows]
-        if self.shield_relative:
-            near = np.minimum(now, clearance)[rows] < p.d_hum + 0.03
-            close_r = close[rows] | (appr & (clearance[rows] >= braked_clear) & near)
-            appr = appr & (clearance[rows] < braked_clear)
-            # ... and an arm in the band D_hum .. D_hum + 3 cm may back away: a move that
-            # stays outside D_hum and ends farther from the hand than now and than braking.
-            away = ((clearance[rows] >= p.d_hum) & (now[rows] >= p.d_hum)
-                    & (clearance[rows] > now[rows]) & (clearance[rows] > braked_clear))
-            if self.shield_band_escape:
-                close_r = close_r & ~away
-        else:
-            close_r = close[rows]
-        block = appr | (close_r & (braked_clear > p.contact_margin + 0.03))
-        if self.shield_stopping:
-            st = stopping[rows] & ~block
-            if st.any():
-                block[st] = self._cannot_stop_outside_d_hum(s2[rows[st]])
-        r = rows[block]
-        s2[r] = braked[block]
-        rewards[r] = sub_rewards[block]
-        moved[r] = sub_moved[block]
-        clearance[r] = braked_clear[block]
-        self.last_blocked[r] = True
+            noise, picks = np.zeros((k, 0, 3)), np.zeros((k, 0))
+        rm = self.rm
+        s2, rewards, obs, terminal, self.last_blocked = kernels.step(
+            np.ascontiguousarray(states, dtype=np.float64), act, noise, picks, self._step_cols,
+            self._human_cols, self.n_cans, -1 if self.home_action is None else self.home_action,
+            self.max_hops, self._stop_steps, rm.nodes, rm.vmax, rm.dist, rm.next_hop,
+            rm.goal_nodes, rm.node_goal, rm.ee, rm.sphere_c, rm.sphere_r, rm.clearance,
+            rm.goal_points, self.dropoffs, self._obs_mult, self._step_params(), self.shield,
+            self.shield_relative, self.shield_band_escape, self.shield_stopping)
+        return s2, rewards, obs, terminal
 
-    def _stopping_candidates(self, after, moved, clearance):
-        """Moved rows near enough a hand that the brake's path from the new speed might reach
-        D_hum: its length in the tightest joint (pi dt f^2 / 2 dv plus a step) at up to
-        1.2 m of arm motion per radian."""
-        f = after[:, self.layout.SPEED]
-        path = np.max(self.rm.vmax) * self.p.dt * (f * f / (2.0 * self.accel_per_step) + f)
-        return moved & (f > 0) & (clearance < self._stop_d_hum + 1.2 * path)
-
-    @property
-    def _stop_d_hum(self):
-        return self.p.d_hum + self.stopping_margin
-
-    def _cannot_stop_outside_d_hum(self, after):
-        """Rows whose arm, braking from the state after the move, would pass within D_hum of a
-        hand before it stands (the hands held where they are after the move), D_hum grown by
-        `stopping_margin`.
-
-        The shield's one-step test lets an arm close on a hand that stands (lingering at its
-        can) at a speed from which it cannot stop in time; the stop from there is the brake's
-        own path, up to 1 / accel_per_step steps long."""
-        L = self.layout
-        out = np.zeros(len(after), dtype=bool)
-        idx = np.nonzero(after[:, L.SPEED] > 0)[0]
-        if idx.size == 0:
-            return out
-        x = after[idx].copy()
-        goal = x[:, L.HEADING].astype(np.int64)
-        scratch = np.zeros(len(idx))
-        for _ in range(int(np.ceil(1.0 / self.accel_per_step - 1e-9))):
-            still = x[:, L.SPEED] > 0
-            if not still.any():
-                break
-            self._move_arm(x, goal, np.zeros(len(idx), bool), scratch)
-            out[idx] |= still & (self.min_hand_distance(x) < self._stop_d_hum)
-        return out
+    def _step_params(self):
+        """The scalars of kernels.step, in its P_* order (built per call: the shield's
+        settings are attributes the planner and the experiments may change)."""
+        p, r = self.p, self.p.rewards
+        return np.array([p.dt, self.accel_per_step, r.goal, r.obstacle, r.human, r.brake, r.time,
+                         p.d_g, p.d_obs, p.d_hum, p.d_far, p.hand_radius, p.contact_margin,
+                         p.d_hum + self.stopping_margin, p.human.speed * p.dt, p.human.linger,
+                         p.human.drop_pause, p.obs_grid, float(np.max(self.rm.vmax))])
 
     def warm_up(self) -> float:
         """Compile (or load from numba's cache) every kernel the search uses, by stepping a
@@ -466,7 +371,7 @@ class HrcModel:
             x[:, L.hand(h)] = self.starts[h]
         self.shield_filter(x, np.zeros(2, dtype=np.int64))
         self.step(x, 0, np.full(2, 0.5))
-        self._cannot_stop_outside_d_hum(x)
+        self.observe(x)
         self.leaf_lower_bound(x)
         self.upper_bound(x)
         self.default_action(x)
@@ -488,48 +393,11 @@ class HrcModel:
         actions[blocked] = self.brake_action
         return actions
 
-    def _move_arm(self, s2, goal, valid_goal, rewards):
-        """Advance the arm one control step, in place; returns which scenarios moved.
-
-        The arm has a path speed f (a fraction of the joint speed limits) that changes by at
-        most accel_per_step per step: moving toward a can accelerates along its cached path,
-        SB (or moving toward a can that is gone) decelerates along the path the arm was on,
-        and turning back on an edge first brakes to (near) rest. So a brake is not instant,
-        as on the real arm: a moving arm near a hand keeps paying R_hum while it stops.
-        """
-        rm = self.rm
-        return kernels.move_arm(s2, np.ascontiguousarray(goal, dtype=np.int64),
-                                np.ascontiguousarray(valid_goal, dtype=np.bool_),
-                                rewards, rm.nodes, rm.vmax, rm.dist, rm.next_hop, rm.goal_nodes,
-                                rm.node_goal, self._arm_cols, self.accel_per_step, self.p.dt,
-                                self.max_hops, self.p.rewards.goal)
-
-    def _step_humans(self, s2, draws):
-        """Every hand's step, in place: hrc_sim's human model, with 8 of the uniforms `draws`
-        (K, 8 H) per hand (6 for the noise, one for the next can's choice).
-
-        A hand reaches for its goal in a straight line at its speed with Gaussian noise,
-        lingers at the can (which it takes on arrival within D_g), carries it to its drop-off
-        and pauses there, then picks a remaining can uniformly; so does a hand whose can is
-        taken from under it.
-        """
-        p, hm = self.p, self.p.human
-        k = len(s2)
-        per_hand = draws.reshape(k, self.n_humans, 8)
-        noise = prng.normals(per_hand[:, :, :6]) * (hm.noise * np.sqrt(p.dt))
-        kernels.step_humans(s2, np.ascontiguousarray(noise), np.ascontiguousarray(per_hand[:, :, 6]),
-                            self._human_cols, self.layout.cans0, self.n_cans,
-                            self.rm.goal_points, self.dropoffs, hm.speed * p.dt, p.dt, p.d_g,
-                            hm.linger, hm.drop_pause)
-
     def observe(self, states):
         """Grid cells of the end effector and every hand, and the remaining cans, as one code."""
-        L = self.layout
-        cols = [self.ee_position(states)] + [states[:, L.hand(h)] for h in range(self.n_humans)]
-        cells = np.floor(np.concatenate(cols, axis=1) / self.p.obs_grid).astype(np.int64)
-        feats = np.concatenate([cells, (states[:, L.cans] > 0.5).astype(np.int64)], axis=1)
-        with np.errstate(over="ignore"):
-            return feats @ self._obs_mult   # int64 matmul wraps: a multiplicative hash
+        return kernels.observe(np.ascontiguousarray(states, dtype=np.float64), self._step_cols,
+                               self._human_cols, self.n_cans, self.rm.ee, self._obs_mult,
+                               self.p.obs_grid)
 
     # -- bounds and default policy ---------------------------------------------------------
     def steps_to_goals(self, states):

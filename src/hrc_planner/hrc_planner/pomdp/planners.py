@@ -300,7 +300,7 @@ class DespotPlanner(Planner):
         """The reactive shield on the searched action, from the one observed present.
 
         The search sees the hand through K sampled futures and a few dozen trials; the shield
-        (HrcModel._apply_shield: no approach within D_far, no motion within D_hum + 3 cm unless
+        (kernels.step, the shield: no approach within D_far, no motion within D_hum + 3 cm unless
         the hand is about to touch the arm) checks the decision against what is observed now.
         The model applies the same rule inside the search when the planner's shield is on.
         A standing arm that a hand is about to touch may retreat toward home (retreat=True).
