@@ -1,7 +1,8 @@
 """The table-clearing POMDP of the paper (section III-B/C) as a batched DESPOT model.
 
-Everything is vectorized over the K scenarios of a belief node: one `step` call advances the
-arm, every human and the set of remaining cans for all scenarios with a few numpy operations.
+Everything is batched over the K scenarios of a belief node: one `step` call advances the
+arm, every human and the set of remaining cans for all scenarios, in one compiled loop
+(kernels.step); this class owns the state layout, the parameters and the bounds.
 
 State (one float64 row per scenario, see `StateLayout`): the arm's place on the roadmap
 (it last left node u for node v and has covered the fraction s of that edge; u == v, s == 0
