@@ -299,19 +299,16 @@ class HrcModel:
 
     def arm_hand_distance(self, states, h: int):
         """Clearance (m) between the arm's capsules and hand h's sphere, (K,)."""
-        return self._clearance(states, states[:, self.layout.hand(h)][:, None, :])
+        return self._clearance(states, self._human_cols[h:h + 1])
 
     def min_hand_distance(self, states):
         """Clearance (m) between the arm and the nearest hand, (K,) (inf with no hands)."""
-        if self.n_humans == 0:
-            return np.full(len(states), np.inf)
-        return self._clearance(states, states[:, self._hand_cols].reshape(len(states), self.n_humans, 3))
+        return self._clearance(states, self._human_cols)
 
-    def _clearance(self, states, hands):
-        u, v, s = self.arm_position(states)
-        return kernels.hand_clearance(u, v, np.ascontiguousarray(s), self.rm.sphere_c,
-                                      self.rm.sphere_r, np.ascontiguousarray(hands),
-                                      self.p.hand_radius)
+    def _clearance(self, states, human_cols):
+        return kernels.hand_clearance(np.ascontiguousarray(states, dtype=np.float64),
+                                      self._step_cols, human_cols, self.rm.sphere_c,
+                                      self.rm.sphere_r, self.p.hand_radius)
 
     def remaining(self, states):
         return states[:, self.layout.cans] > 0.5
@@ -370,8 +367,7 @@ class HrcModel:
         x[:, L.cans] = 1.0
         for h in range(self.n_humans):
             x[:, L.hand(h)] = self.starts[h]
-        self.shield_filter(x, np.zeros(2, dtype=np.int64))
-        self.step(x, 0, np.full(2, 0.5))
+        self.shield_filter(x, np.zeros(2, dtype=np.int64))   # the step, shield on
         self.observe(x)
         self.leaf_lower_bound(x)
         self.upper_bound(x)

@@ -17,35 +17,6 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def hand_clearance(u, v, s, sphere_c, sphere_r, hands, hand_radius):
-    """Clearance (m) between the arm's covering spheres and the nearest hand, per row.
-
-    u, v, s: (K,) the arm's place on edge u -> v; sphere_c (N, P, 3), sphere_r (P,) the
-    spheres of every roadmap node; hands (K, H, 3). inf with no hands.
-    """
-    k = u.shape[0]
-    n_spheres = sphere_r.shape[0]
-    n_hands = hands.shape[1]
-    out = np.empty(k)
-    for i in range(k):
-        a, b, t = u[i], v[i], s[i]
-        best = np.inf
-        for p in range(n_spheres):
-            cx = sphere_c[a, p, 0] + t * (sphere_c[b, p, 0] - sphere_c[a, p, 0])
-            cy = sphere_c[a, p, 1] + t * (sphere_c[b, p, 1] - sphere_c[a, p, 1])
-            cz = sphere_c[a, p, 2] + t * (sphere_c[b, p, 2] - sphere_c[a, p, 2])
-            for h in range(n_hands):
-                dx = cx - hands[i, h, 0]
-                dy = cy - hands[i, h, 1]
-                dz = cz - hands[i, h, 2]
-                d = math.sqrt(dx * dx + dy * dy + dz * dz) - sphere_r[p]
-                if d < best:
-                    best = d
-        out[i] = best - hand_radius
-    return out
-
-
-@njit(cache=True, nogil=True)
 def _edge_time(nodes, vmax, a, b):
     t = 0.0
     for j in range(nodes.shape[1]):
@@ -249,7 +220,9 @@ def _move_arm(x, goal, valid, cols, nodes, vmax, dist, next_hop, goal_nodes, nod
 
 @njit(cache=True, nogil=True)
 def _clearance(x, cols, human_cols, sphere_c, sphere_r, hand_radius):
-    """Clearance (m) of state row x's arm to its nearest hand (inf with no hands)."""
+    """Clearance (m) of state row x's arm to its nearest hand (inf with no hands): the
+    roadmap nodes' covering spheres (sphere_c (N, P, 3), sphere_r (P,)) interpolated along
+    the arm's edge, against each hand's point, less the hand radius."""
     a = int(x[cols[C_U]])
     b = int(x[cols[C_V]])
     t = x[cols[C_S]]
@@ -267,6 +240,16 @@ def _clearance(x, cols, human_cols, sphere_c, sphere_r, hand_radius):
             if d < best:
                 best = d
     return best - hand_radius
+
+
+@njit(cache=True, nogil=True)
+def hand_clearance(states, cols, human_cols, sphere_c, sphere_r, hand_radius):
+    """Clearance (m) of every row's arm to the nearest of the hands whose first state columns
+    are human_cols (_clearance)."""
+    out = np.empty(states.shape[0])
+    for i in range(states.shape[0]):
+        out[i] = _clearance(states[i], cols, human_cols, sphere_c, sphere_r, hand_radius)
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -439,8 +422,9 @@ def step(states, actions, noise, picks, cols, human_cols, n_cans, home_action, m
                                  goal_nodes, node_goal, prm[P_DV], prm[P_DT], max_hops,
                                  prm[P_R_GOAL])
         reward += r_arm
-        for g in range(n_cans):
-            took[g] = states[i, cans0 + g] > 0.5 and x[cans0 + g] < 0.5
+        if shield:      # the cans this move took, before the hands move
+            for g in range(n_cans):
+                took[g] = states[i, cans0 + g] > 0.5 and x[cans0 + g] < 0.5
         if n_hands:
             _step_hands(x, noise[i], picks[i], cols, human_cols, n_cans, goal_points,
                         dropoffs, prm)
