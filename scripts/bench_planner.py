@@ -55,37 +55,30 @@ def main(argv=None) -> int:
     ap.add_argument("--trials", default="10,20,40", help="comma-separated DESPOT trial budgets")
     ap.add_argument("--time-budget", type=float, default=0.07, help="the node's wall budget, s")
     ap.add_argument("--states", type=int, default=60, help="belief states per scenario")
-    ap.add_argument("--scenarios-k", type=int, default=48)
-    ap.add_argument("--depth", type=int, default=40)
+    ap.add_argument("--scenarios-k", type=int, default=None, help="default: config/planner.yaml's")
+    ap.add_argument("--depth", type=int, default=None, help="default: config/planner.yaml's")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "planner.json"))
     args = ap.parse_args(argv)
 
-    from hrc_eval.episode import EpisodeConfig, get_setup, model_options, model_params_for
-    from hrc_planner.despot.solver import DespotConfig
-    from hrc_planner.pomdp.hrc_model import HrcModel
-    from hrc_planner.pomdp.planners import make_planner
+    from dataclasses import replace
+
+    from hrc_eval.episode import EpisodeConfig, build_episode_stack
 
     rows = []
     for scenario in args.scenarios.split(","):
-        cfg = EpisodeConfig(scenario=scenario)      # the runner's (and the node's) decision rules
-        setup = get_setup(cfg)
-        sc = setup.scenario
         inputs = sample_inputs(scenario, args.states, args.seed)
-        model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans],
-                         model_params_for(sc, 0.1), **model_options(cfg))
-        variants = [("greedy", {}), ("predict_then_act", {})]
-        variants += [(f"despot trials={t}", {"max_trials": int(t), "time_budget": None})
+        # the planner node's configuration (config/planner.yaml), built by the one factory
+        base = EpisodeConfig(scenario=scenario, seed=args.seed, num_scenarios=args.scenarios_k,
+                             search_depth=args.depth)
+        variants = [("greedy", replace(base, algorithm="greedy")),
+                    ("predict_then_act", replace(base, algorithm="predict_then_act"))]
+        variants += [(f"despot trials={t}", replace(base, trials_per_step=int(t), time_per_step_s=0.0))
                      for t in args.trials.split(",")]
-        variants.append((f"despot time={args.time_budget}s", {"time_budget": args.time_budget,
-                                                              "max_trials": None}))
-        for name, kw in variants:
-            alg = name.split()[0]
-            planner = make_planner(alg, model, setup.roadmap,
-                                   config=DespotConfig(num_scenarios=args.scenarios_k,
-                                                       search_depth=args.depth,
-                                                       default_fallback=cfg.default_fallback),
-                                   seed=args.seed, **kw)
+        variants.append((f"despot time={args.time_budget}s",
+                         replace(base, trials_per_step=0, time_per_step_s=args.time_budget)))
+        for name, cfg in variants:
+            planner = build_episode_stack(cfg).planner
             times, trials = [], []
             for inp in inputs:
                 planner.locator.last = None
@@ -105,8 +98,10 @@ def main(argv=None) -> int:
     load = os.getloadavg()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"rows": rows, "loadavg": load, "K": args.scenarios_k,
-                               "depth": args.depth}, indent=1))
+    pc = EpisodeConfig().planner_config()
+    out.write_text(json.dumps({"rows": rows, "loadavg": load,
+                               "K": args.scenarios_k or pc.num_scenarios,
+                               "depth": args.depth or pc.search_depth}, indent=1))
     print(f"load average {load[0]:.2f}; wrote {out}")
     return 0
 

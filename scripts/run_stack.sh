@@ -17,7 +17,9 @@
 #   --render     render the episode offline (TinyRenderer) after the run
 #   --no-record  do not record the run (no bag/, no eval/)
 #   --skip-setup do not run scripts/setup.sh first (for repeated runs while developing)
-# Nodes: record (first, stopped last), world, human, belief_tracker, planner. Environment:
+# Nodes: record (first, stopped last), world, belief_tracker, planner, human. The world starts
+# the episode clock, and the human its first reach, only when every other node has said ready
+# on /hrc/ready (the planner once its model is warm and its inputs flow). Environment:
 # HRC_DOMAIN_ID forces the ROS domain id (default: a free one in 1..100, locked while running).
 # Exit status: 0 when the table was cleared, 1 when not (timeout or a node died), 2 on bad usage.
 set -euo pipefail
@@ -137,17 +139,23 @@ stop_one() {  # SIGINT the group, wait up to 5 s, then SIGKILL; reap
     fi
   fi
   kill -KILL -- "-$pid" 2>/dev/null || true   # anything left in its group
-  wait "$pid" 2>/dev/null || true
+  local code=0
+  wait "$pid" 2>/dev/null || code=$?
+  printf '%s %s\n' "$name" "$code" >> "$OUT/exit_codes.txt"
 }
 STOPPED=0
 REC_PID=""
-stop_all() {  # newest first, one at a time (Fast DDS shutdown hang, see ENVIRONMENT.md)
+STOP_ORDER=(planner belief_tracker human world)
+stop_all() {  # consumers first (no input of a running node goes silent), one at a time (Fast DDS shutdown hang, see ENVIRONMENT.md)
   [ "$STOPPED" = 1 ] && return 0
   STOPPED=1
-  local i
-  for (( i=${#PIDS[@]}-1; i>=0; i-- )); do
-    stop_one "${NAMES[$i]}" "${PIDS[$i]}"
-    sleep 0.2
+  local i name
+  for name in "${STOP_ORDER[@]}"; do
+    for i in "${!NAMES[@]}"; do
+      [ "${NAMES[$i]}" = "$name" ] || continue
+      stop_one "${NAMES[$i]}" "${PIDS[$i]}"
+      sleep 0.2
+    done
   done
   # the recorder last, so it has every node's final messages; SIGINT finishes the bag
   [ -n "$REC_PID" ] && stop_one record "$REC_PID"
@@ -159,7 +167,7 @@ trap stop_all EXIT
 trap on_signal INT TERM
 
 WORLD_SUMMARY="$OUT/world_summary.json"
-rm -f "$WORLD_SUMMARY" "$OUT/trace.jsonl"
+rm -f "$WORLD_SUMMARY" "$OUT/trace.jsonl" "$OUT/planner_summary.json" "$OUT/exit_codes.txt"
 say "scenario '$SCENARIO', seed $SEED, ROS_DOMAIN_ID=$DOMAIN (localhost), timeout ${TIMEOUT} s, out $OUT"
 BAG="$OUT/bag"
 if [ "$RECORD" = 1 ]; then  # first, so it sees every node's first messages; stopped last
@@ -170,8 +178,10 @@ if [ "$RECORD" = 1 ]; then  # first, so it sees every node's first messages; sto
   for _ in $(seq 1 100); do grep -q "recording to" "$LOGS/record.log" 2>/dev/null && break; sleep 0.1; done
   grep -q "recording to" "$LOGS/record.log" 2>/dev/null || say "WARNING: the recorder is not up yet (see $LOGS/record.log)"
 fi
+READY_NODES=human
+[ "$ALGORITHM" != none ] && READY_NODES=human,belief_tracker,planner
 start_node world "$(exe hrc_sim world)" --ros-args -p "scenario:=$SCENARIO" \
-  -p "summary_path:=$WORLD_SUMMARY" -p "trace_path:=$OUT/trace.jsonl"
+  -p "summary_path:=$WORLD_SUMMARY" -p "trace_path:=$OUT/trace.jsonl" -p "wait_for_ready:=$READY_NODES"
 # The human holds still until every node that listens to the hand (world, belief tracker,
 # planner, recorder) has subscribed: the first reach is then planned for and recorded.
 HAND_SUBSCRIBERS=$(( 1 + RECORD ))
@@ -181,11 +191,11 @@ if [ "$ALGORITHM" != none ]; then
   HAND_SUBSCRIBERS=$(( HAND_SUBSCRIBERS + 2 ))
   start_node belief_tracker "$(exe hrc_belief belief_tracker)" --ros-args -p "human_ids:=['*']"
   start_node planner "$(exe hrc_planner planner)" --ros-args -p "scenario:=$SCENARIO" \
-    -p "algorithm:=$ALGORITHM" -p "seed:=$SEED"
+    -p "algorithm:=$ALGORITHM" -p "seed:=$SEED" -p "summary_path:=$OUT/planner_summary.json"
 fi
 start_node human "$(exe hrc_sim human)" --ros-args -p "scenario:=$SCENARIO" -p "seed:=$SEED" \
   -p "wait_for_subscribers:=$HAND_SUBSCRIBERS" -p "wait_for_goal_subscribers:=$RECORD" \
-  -p "wait_for_belief_subscribers:=$BELIEF_SUBSCRIBERS"
+  -p "wait_for_belief_subscribers:=$BELIEF_SUBSCRIBERS" -p "wait_for_start:=true"
 
 # --- wait until done, a node dies, or the timeout ---------------------------------------------
 STATUS=timeout
@@ -218,26 +228,52 @@ fi
 T_END=$(date +%s.%N)
 "$PY" - "$OUT" "$STATUS" "$SCENARIO" "$SEED" "$TIMEOUT" "$DOMAIN" "$T_START" "$T_END" \
     "$RENDERED" "$ALGORITHM" "${NAMES[*]}" <<'PYEOF'
-import json, math, sys
+import json, math, re, sys
 from pathlib import Path
 
 out, status, scenario, seed, timeout, domain, t0, t1, rendered, algorithm, names = sys.argv[1:12]
 out = Path(out)
-world = {}
+
+def load(name):
+    try:
+        return json.loads((out / name).read_text())
+    except (OSError, ValueError):
+        return {}
+
+world = load("world_summary.json")
+planner = load("planner_summary.json")
+events = world.get("safety_events") or {}
+exit_codes = {}
 try:
-    world = json.loads((out / "world_summary.json").read_text())
+    for line in (out / "exit_codes.txt").read_text().splitlines():
+        name, code = line.split()
+        exit_codes[name] = int(code)
 except (OSError, ValueError):
     pass
-events = world.get("safety_events") or {}
+# Error lines in the node logs (rclpy's [ERROR], a traceback, a node's "error:" line).
+ERROR = re.compile(r"\[ERROR\]|^Traceback|\] error|^\[[a-z_]+\] error:")
+log_errors = {}
+for log in sorted((out / "logs").glob("*.log")):
+    if log.stem in ("build_roadmap", "evaluate", "render"):
+        continue
+    n = sum(1 for line in log.read_text(errors="replace").splitlines() if ERROR.search(line))
+    if n:
+        log_errors[log.stem] = n
 summary = {
     "done": bool(world.get("done", False)),
     "completion_time_s": world.get("completion_time_s"),
     "cans_by_agent": world.get("cans_by_agent", {}),
     "min_separation_m": world.get("min_separation_m"),
-    "safety_events": {"contacts": events.get("contacts", 0),
-                      "separation_violations": events.get("separation_violations", 0),
-                      "rejected_inputs": events.get("rejected_inputs", 0),
-                      "total": events.get("total", 0)},
+    "safety_events": {k: events.get(k, 0) for k in (
+        "contacts", "separation_violations", "rejected_inputs", "speed_reductions",
+        "protective_stops", "retreats", "watchdog", "total")},
+    "ready_wait_s": world.get("ready_wait_s"),
+    "planner": {k: planner.get(k) for k in (
+        "decisions", "brakes", "stale_brakes", "watchdog_brakes", "watchdog_firings",
+        "voided_decisions", "overruns", "rejected_total", "decision_time_p50_s",
+        "decision_time_p99_s", "decision_latency_p99_s", "warm_up_s")} if planner else None,
+    "exit_codes": exit_codes,
+    "log_errors": log_errors,
     "status": status,
     "scenario": world.get("scenario", scenario),
     "seed": int(seed),
@@ -271,6 +307,16 @@ lines = [
     f" min hand-arm dist : {fmt(summary['min_separation_m'], ' m')}",
     f" safety events     : {ev['contacts']} contacts, {ev['separation_violations']} separation "
     f"violations, {ev['rejected_inputs']} rejected inputs",
+    f" graph ready after : {fmt(summary['ready_wait_s'], ' s')} (the episode clock starts then)",
+]
+if planner:
+    lines.append(f" planner           : {planner.get('decisions', 0)} decisions, p50 "
+                 f"{1e3 * (planner.get('decision_time_p50_s') or 0):.1f} ms, p99 "
+                 f"{1e3 * (planner.get('decision_time_p99_s') or 0):.1f} ms, "
+                 f"{planner.get('watchdog_firings', 0)} watchdog firings")
+lines += [
+    f" node exits        : " + (", ".join(f"{k} {v}" for k, v in exit_codes.items()) or "n/a")
+    + ("" if not log_errors else f"; ERROR lines in logs: {log_errors}"),
     f" wall time         : {summary['wall_time_s']:.1f} s (ROS_DOMAIN_ID {domain})",
     f" output            : {out}/summary.json" + (f", {rendered}" if rendered else ""),
     "=" * 64,

@@ -12,6 +12,7 @@
   <exec_depend>hrc_belief</exec_depend>
   <exec_depend>hrc_planner</exec_depend>
   <exec_depend>hrc_msgs</exec_depend>
+  <exec_depend>hrc_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlannerStatus.msg"
   "msg/SafetyEvent.msg"
   "msg/HumanGoal.msg"
+  "msg/NodeReady.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

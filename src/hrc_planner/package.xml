@@ -11,6 +11,7 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hrc_msgs</exec_depend>
+  <exec_depend>hrc_common</exec_depend>
   <exec_depend>hrc_prm</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>

@@ -9,6 +9,7 @@
 
   <depend>hrc_prm</depend>
   <depend>hrc_msgs</depend>
+  <depend>hrc_common</depend>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

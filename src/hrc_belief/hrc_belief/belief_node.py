@@ -5,11 +5,10 @@ Messages in, core calls, messages out; nothing else. See `belief_tracker --help`
 from __future__ import annotations
 
 import math
-import signal
 import sys
 
 from .inputs import ABS_LIMIT_M, MAX_HUMANS, human_id_reason  # noqa: F401 (re-exported)
-from .params import load_defaults, usage
+from .params import inference_params, load_defaults, usage
 
 
 def _help_requested(argv) -> bool:
@@ -24,32 +23,8 @@ def main(argv=None) -> int:
     if _help_requested(argv):
         print(usage())
         return 0
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
-
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"flag": False}
-
-    def on_signal(signum, _frame):
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    node = None
-    try:
-        node = _make_node_class()()
-        while not stop["flag"] and rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.1)
-        node.get_logger().info("belief_tracker: shutting down")
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    from hrc_common.node_runner import run_node
+    return run_node(lambda: _make_node_class()(), argv, name="belief_tracker")
 
 
 def _make_node_class():
@@ -63,7 +38,9 @@ def _make_node_class():
 
     import numpy as np
 
-    from .goal_inference import GoalInference, InferenceParams
+    from hrc_common.ready import ReadyAnnouncer
+
+    from .goal_inference import GoalInference
     from .hand_filter import HandFilter, workspace_box
     from .inputs import Rejections, check_scene_objects, table_ok
 
@@ -74,18 +51,13 @@ def _make_node_class():
     class BeliefTrackerNode(Node):
         def __init__(self):
             super().__init__("belief_tracker")
+            self.executor_kind = "events"   # the wait set in C++: far cheaper per message
             self.defaults = load_defaults()
             for name, value in self.defaults.items():    # the one place parameters are declared
                 self.declare_parameter(name, value)
             g = lambda n: self.get_parameter(n).value  # noqa: E731
             self.human_ids = [str(h) for h in g("human_ids")]
-            self.core_params = InferenceParams(
-                beta=float(g("beta")), rest_speed=float(g("rest_speed")),
-                rest_time_s=float(g("rest_time_s")), turn_cos=float(g("turn_cos")),
-                min_reach_m=float(g("min_reach_m")), grasp_radius_m=float(g("grasp_radius_m")),
-                stale_timeout_s=float(g("stale_timeout_s")), decay_tau_s=float(g("decay_tau_s")),
-                adapt_to_noise=bool(g("adapt_to_noise")), noise_ref=float(g("noise_ref")),
-                noise_gain=float(g("noise_gain")))
+            self.core_params = inference_params({n: g(n) for n in self.defaults})
             self.frame_id = str(g("frame_id"))
             self.margin = float(g("workspace_margin_m"))
             self.height = float(g("workspace_height_m"))
@@ -116,6 +88,9 @@ def _make_node_class():
                                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self.belief_qos, self.hand_qos = belief_qos, hand_qos
             self.marker_pub = self.create_publisher(MarkerArray, str(g("marker_topic")), 10)
+            # Ready (on /hrc/ready) once a belief went out for every tracked human.
+            self.announcer = ReadyAnnouncer(self, "belief_tracker")
+            self.published: set[str] = set()
             self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
             self.create_subscription(Scene, "/scene", self.on_scene, scene_qos)
             if not self.follow_scene:
@@ -254,6 +229,10 @@ def _make_node_class():
             msg.stale = bool(stale)
             self.pubs[h].publish(msg)
             self.publish_markers(h, msg.goal_ids, msg.probabilities, stale)
+            if not self.announcer.ready:
+                self.published.add(h)
+                if self.human_ids and self.published >= set(self.human_ids):
+                    self.announcer.announce(True, f"beliefs of {', '.join(self.human_ids)}")
 
         def publish_markers(self, h: str, ids, probs, stale: bool) -> None:
             arr = MarkerArray()

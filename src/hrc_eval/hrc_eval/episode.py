@@ -1,65 +1,112 @@
-"""One headless episode: the world, human, belief and planner cores stepped in one process.
+"""One headless episode: the live graph's cores, stepped in one process in simulated time.
 
-The same cores the ROS nodes wrap, with no DDS and no real-time waits, so hundreds of seeded
-episodes run in batch. The loop mirrors the live graph: the human moves its hand every world
-step, the belief takes a hand point at the hand topic's rate, and every control step the
-planner decides from what the robot can observe and commands a short joint trajectory.
+No DDS and no real-time waits, so hundreds of seeded episodes run in batch, and the loop is
+the live one: the world, the person and the belief tracker are built from their nodes'
+configuration files (hrc_sim.config, hrc_belief.params), and the planner is the planner
+node's `ControlLoop` around the planner of config/planner.yaml (hrc_planner.config). As in
+the graph, the person moves and publishes a hand point every human step (50 Hz), the belief
+tracker answers each point, the world steps every 10 ms and reports its joint state, and
+every control period the loop decides and commands a trajectory, timed from the joint state
+it was planned from. The clock is the world's: every stamp and every `now` is simulated
+time, so the loop's watchdogs and input checks run as live and never fire in nominal runs.
+
+Settings that are None here are the shipped ones of those files. One difference from the
+node, on purpose: DESPOT's wall-time cap (time_budget_s) is off unless `time_per_step_s`
+is set, so a batch run's results do not depend on the machine's load; the trial budget is
+the node's.
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from hrc_planner.pomdp.decision_rules import DecisionRules
+# EpisodeConfig field -> (node configuration, parameter) it overrides
+_PLANNER_FIELDS = {"trials_per_step": "trials_per_step", "time_per_step_s": "time_budget_s",
+                   "num_scenarios": "num_scenarios", "search_depth": "search_depth",
+                   "pruning": "pruning", "r_hum": "r_hum", "d_hum": "d_hum",
+                   "planner_human_speed": "model_human_speed",
+                   "default_fallback": "default_fallback", "shield_relative": "shield_relative",
+                   "shield_band_escape": "shield_band_escape", "commit_heading": "commit_heading",
+                   "shield_stopping": "shield_stopping", "stopping_margin": "stopping_margin",
+                   "n_prm": "n_prm", "k": "k", "roadmap_seed": "roadmap_seed"}
+_HUMAN_FIELDS = {"human_speed": "speed", "human_noise": "noise",
+                 "erratic_switch_prob": "erratic_switch_prob", "human_motion": "motion",
+                 "human_curvature": "curvature", "hesitate_prob": "hesitate_prob"}
+_WORLD_FIELDS = {"safety": "safety_enabled", "safety_human_speed": "safety_human_speed",
+                 "safety_reaction_time": "safety_reaction_time", "retreat": "retreat_enabled",
+                 "command_timeout_s": "command_timeout_s"}
 
 
 @dataclass(frozen=True)
 class EpisodeConfig:
+    """One episode. None: the shipped value (config/planner.yaml, config/human.yaml,
+    config/world.yaml); `planner`, `human`, `world` override any other parameter of those
+    files as (name, value) pairs."""
     scenario: str = "default"
     algorithm: str = "despot"
     seed: int = 0
     max_time_s: float = 120.0
-    control_dt: float = 0.1          # s, planner period
-    hand_rate_hz: float = 20.0       # belief updates per second
-    # DESPOT: a trial budget makes results independent of the machine's load; None uses time.
-    # 12 is the planner node's (hrc_planner/config/planner.yaml; tested to match).
-    trials_per_step: int | None = 12
-    time_per_step_s: float | None = None
-    num_scenarios: int = 48
-    search_depth: int = 40
-    pruning: float = 0.0
-    # DESPOT's decision rules (hrc_planner.pomdp.decision_rules: defaults, meaning)
-    default_fallback: bool = DecisionRules.default_fallback
-    r_hum: float = -500.0            # R_hum of the planner's model
-    d_hum_margin: float = 0.0        # m added to the scenario's D_hum in the planner's model
-    shield_relative: bool = DecisionRules.shield_relative
-    shield_band_escape: bool = DecisionRules.shield_band_escape
-    commit_heading: bool = DecisionRules.commit_heading
-    shield_stopping: bool = DecisionRules.shield_stopping
-    stopping_margin: float = DecisionRules.stopping_margin
-    # Roadmap (cached; see hrc_prm.roadmap.load_or_build)
-    n_prm: int = 1000
-    k: int = 10
-    roadmap_seed: int = 0
+    # DESPOT (hrc_planner.config.PARAMS); time_per_step_s 0: no wall-time cap (see above)
+    trials_per_step: int | None = None
+    time_per_step_s: float | None = 0.0
+    num_scenarios: int | None = None
+    search_depth: int | None = None
+    pruning: float | None = None
+    r_hum: float | None = None
+    d_hum: float | None = None
+    planner_human_speed: float | None = None   # the hand speed of the planner's model
+    default_fallback: bool | None = None       # the decision rules (decision_rules.py)
+    shield_relative: bool | None = None
+    shield_band_escape: bool | None = None
+    commit_heading: bool | None = None
+    shield_stopping: bool | None = None
+    stopping_margin: float | None = None
+    n_prm: int | None = None                   # the roadmap
+    k: int | None = None
+    roadmap_seed: int | None = None
     cache_dir: str | None = None
-    # Human behaviour (hrc_sim.human.HumanParams fields)
-    human_speed: float = 0.5
-    human_noise: float = 0.01
-    erratic_switch_prob: float = 0.0
-    human_motion: str = "straight"   # or "minjerk": curved reaches, bell-shaped speed
-    human_curvature: float = 0.25    # minjerk: lateral bow, fraction of the reach length
-    hesitate_prob: float = 0.0       # minjerk: per reach, stop and double back part-way
-    # The planner's model of the hand speed (None: the true human_speed)
-    planner_human_speed: float | None = None
-    # Safety functions of the world (hrc_sim.safety, docs/SAFETY.md)
-    safety: bool = True              # speed and separation monitoring in the world
-    safety_human_speed: float = 2.0  # K, m/s
-    safety_reaction_time: float = 0.1  # T_r, s
-    retreat: bool = True             # evasive retreat from a closing hand (with safety only)
-    command_timeout_s: float = 0.2   # dead-man (0 = off)
+    # the person (hrc_sim human node parameters)
+    human_speed: float | None = None
+    human_noise: float | None = None
+    erratic_switch_prob: float | None = None
+    human_motion: str | None = None            # "straight" or "minjerk"
+    human_curvature: float | None = None
+    hesitate_prob: float | None = None
+    # the world's safety functions (hrc_sim world node parameters, docs/SAFETY.md)
+    safety: bool | None = None
+    safety_human_speed: float | None = None
+    safety_reaction_time: float | None = None
+    retreat: bool | None = None
+    command_timeout_s: float | None = None
+    planner: tuple = ()
+    human: tuple = ()
+    world: tuple = ()
+
+    def planner_config(self):
+        """The planner's PlannerConfig: planner.yaml with this episode's changes."""
+        from hrc_planner.config import PlannerConfig
+        changes = {p: getattr(self, f) for f, p in _PLANNER_FIELDS.items() if getattr(self, f) is not None}
+        changes.update(dict(self.planner))
+        changes.update(scenario=self.scenario, algorithm=self.algorithm, seed=self.seed,
+                       cache_dir=self.cache_dir or "")
+        return PlannerConfig.shipped(**changes)
+
+    def human_values(self) -> dict:
+        from hrc_sim.config import node_defaults
+        v = node_defaults("human")
+        v.update({p: getattr(self, f) for f, p in _HUMAN_FIELDS.items() if getattr(self, f) is not None})
+        v.update(dict(self.human))
+        return v
+
+    def world_values(self) -> dict:
+        from hrc_sim.config import node_defaults
+        v = node_defaults("world")
+        v.update({p: getattr(self, f) for f, p in _WORLD_FIELDS.items() if getattr(self, f) is not None})
+        v.update(dict(self.world))
+        return v
 
 
 @dataclass
@@ -82,26 +129,29 @@ class EpisodeResult:
     contacts_arm_standing: int = 0
     protective_stops: int = 0
     speed_reductions: int = 0
-    watchdog: int = 0
+    watchdog: int = 0                # the world's dead-man
     retreats: int = 0
+    planner_watchdogs: int = 0       # the control loop's input watchdogs that fired
+    trials_mean: float = 0.0         # DESPOT trials per decision
 
     def as_dict(self) -> dict:
         return asdict(self)
 
 
 class Setup:
-    """What an episode needs that does not change between episodes of one scenario."""
+    """What the episodes of one scenario and roadmap share (loaded once per process)."""
 
     def __init__(self, cfg: EpisodeConfig):
+        from hrc_planner.pomdp.hrc_model import RoadmapArrays
         from hrc_prm.roadmap import load_or_build
         from hrc_prm.robot import RobotModel
         from hrc_prm.scenario import load_scenario
-        from hrc_planner.pomdp.hrc_model import RoadmapArrays
 
+        pc = cfg.planner_config()
         self.scenario = load_scenario(cfg.scenario)
         self.robot = RobotModel.for_scenario(self.scenario)
-        self.roadmap = load_or_build(self.scenario, self.robot, n_prm=cfg.n_prm, k=cfg.k,
-                                     seed=cfg.roadmap_seed, cache_dir=cfg.cache_dir,
+        self.roadmap = load_or_build(self.scenario, self.robot, n_prm=pc.n_prm, k=pc.k,
+                                     seed=pc.roadmap_seed, cache_dir=pc.cache_dir or None,
                                      log=lambda *a, **k: None)
         self.arrays = RoadmapArrays.from_roadmap(self.roadmap, self.robot, self.scenario)
 
@@ -110,123 +160,106 @@ _SETUPS: dict = {}
 
 
 def get_setup(cfg: EpisodeConfig) -> Setup:
-    key = (cfg.scenario, cfg.n_prm, cfg.k, cfg.roadmap_seed, cfg.cache_dir)
+    pc = cfg.planner_config()
+    key = (cfg.scenario, pc.n_prm, pc.k, pc.roadmap_seed, cfg.cache_dir)
     if key not in _SETUPS:
         _SETUPS[key] = Setup(cfg)
     return _SETUPS[key]
 
 
-def model_params_for(scenario, dt: float):
-    from hrc_planner.pomdp.hrc_model import ModelParams
-    d = scenario.distances
-    return ModelParams(dt=dt, d_g=d.d_g, d_obs=d.d_obs, d_hum=d.d_hum, d_far=d.d_far,
-                       hand_radius=scenario.hand_radius)
-
-
-def model_options(cfg: EpisodeConfig) -> dict:
-    """The HrcModel keyword options of the planner's decision rules in `cfg`."""
-    return DecisionRules.from_mapping(asdict(cfg)).model_options()
+def build_episode_stack(cfg: EpisodeConfig):
+    """The planner of an episode, on the process's shared scenario and roadmap."""
+    from hrc_planner.config import build_stack
+    setup = get_setup(cfg)
+    return build_stack(cfg.planner_config(), scenario=setup.scenario, robot=setup.robot,
+                       roadmap=setup.roadmap, arrays=setup.arrays, warm_up=False)
 
 
 def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     """Run one seeded episode to completion (or max_time_s); deterministic for a trial budget."""
     from hrc_belief.goal_inference import HumanBeliefs
-    from hrc_planner.despot.solver import DespotConfig
-    from hrc_planner.pomdp.hrc_model import HrcModel, HumanMotion
-    from hrc_planner.pomdp.planners import PlannerInput, make_planner
+    from hrc_belief.params import inference_params
+    from hrc_planner.control_loop import ControlLoop, PlanRequest
+    from hrc_planner.inputs import SceneObjectIn
     from hrc_prm.robot import JOINT_NAMES
     from hrc_prm.scenario import can_grasp_point
-    from hrc_sim.episode import step as sim_step
-    from hrc_sim.human import HumanParams, humans_for_scenario
-    from hrc_sim.retreat import RetreatParams
-    from hrc_sim.safety import SafetyParams
-    from hrc_sim.world import World, WorldParams
+    from hrc_sim.config import human_params, human_step_s, world_params
+    from hrc_sim.human import humans_for_scenario
+    from hrc_sim.world import World
 
     wall0 = time.perf_counter()
     setup = get_setup(cfg)
-    sc, rm = setup.scenario, setup.roadmap
-    goal_ids = list(rm.goal_ids)
-    goal_index = {g: i for i, g in enumerate(goal_ids)}
-    human_ids = [h.id for h in sc.humans]
-
-    mp = model_params_for(sc, cfg.control_dt)
-    mp = replace(mp, d_hum=mp.d_hum + cfg.d_hum_margin,
-                 rewards=replace(mp.rewards, human=cfg.r_hum),
-                 human=HumanMotion(speed=cfg.human_speed if cfg.planner_human_speed is None
-                                   else cfg.planner_human_speed, noise=cfg.human_noise))
-    model = HrcModel(setup.arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans], mp,
-                     **model_options(cfg))
-    planner = make_planner(
-        cfg.algorithm, model, rm,
-        config=DespotConfig(num_scenarios=cfg.num_scenarios, search_depth=cfg.search_depth,
-                            pruning=cfg.pruning, default_fallback=cfg.default_fallback),
-        time_budget=cfg.time_per_step_s, max_trials=cfg.trials_per_step, seed=cfg.seed)
-
-    world = World(sc, setup.robot, WorldParams(
-        safety=SafetyParams(enabled=cfg.safety, human_speed=cfg.safety_human_speed,
-                            reaction_time=cfg.safety_reaction_time),
-        retreat=RetreatParams(enabled=cfg.retreat),
-        command_timeout_s=cfg.command_timeout_s))
-    humans = humans_for_scenario(sc, HumanParams(
-        speed=cfg.human_speed, noise=cfg.human_noise, erratic_switch_prob=cfg.erratic_switch_prob,
-        motion=cfg.human_motion, curvature=cfg.human_curvature,
-        hesitate_prob=cfg.hesitate_prob), seed=cfg.seed)
-    beliefs = HumanBeliefs(human_ids)
+    sc = setup.scenario
+    stack = build_episode_stack(cfg)
+    loop = ControlLoop(stack)
+    goal_ids, human_ids = loop.goal_ids, loop.human_ids
+    hv = cfg.human_values()
+    world = World(sc, setup.robot, world_params(cfg.world_values()))
+    humans = humans_for_scenario(sc, human_params(hv, sc), seed=cfg.seed)
+    beliefs = HumanBeliefs(human_ids, inference_params())
     points = {c.id: can_grasp_point(c) for c in sc.cans}
+    names = list(JOINT_NAMES)
 
-    def sync_goals():
+    def publish_scene(t):
+        """/scene after a change: the belief tracker's goals and the planner's cans."""
         rem = world.remaining
         beliefs.set_goals(rem, np.array([points[c] for c in rem]).reshape(-1, 3))
+        loop.on_scene([SceneObjectIn(c, tuple(sc.can(c).position), sc.can(c).radius,
+                                     sc.can(c).height) for c in rem], sc.name, "world")
+        for h in human_ids:     # the tracker re-publishes at once, so the planner sees the removal
+            if beliefs[h].t_last is not None:
+                publish_belief(h, t)
 
-    sync_goals()
-    substeps = max(1, int(round(cfg.control_dt / world.dt)))
-    hand_every = max(1, int(round(1.0 / (cfg.hand_rate_hz * world.dt))))
-    brakes = conflicts = 0
-    decision_times = []
+    def publish_belief(h, t):
+        est = beliefs[h]
+        loop.on_belief(h, est.goal_ids, est.probabilities, h, t, t)
+
+    def send(cmd):
+        if cmd is not None and not isinstance(cmd, PlanRequest) and cmd.waypoints is not None:
+            world.command_trajectory(names, list(zip(cmd.waypoints, cmd.times)))
+
+    publish_scene(0.0)
+    loop.on_joint_state(names, world.joint_positions, world.joint_velocities, 0.0, 0.0)
+    dt = world.dt
+    human_every = max(1, int(round(human_step_s(hv) / dt)))
+    control_every = max(1, int(round(stack.config.control_period_s / dt)))
+    watchdog_every = max(1, int(round(stack.config.watchdog_period_s / dt)))
+    human_dt = human_every * dt
+    conflicts = standing_contacts = 0
+    trials = []
     target = -1
-    step = 0
-    hands_prev = [world.hands[h].copy() for h in human_ids]
-    standing_contacts = 0
+    k = 0
     try:
         while not world.done and world.elapsed < cfg.max_time_s:
-            remaining_ids = set(world.remaining)
-            remaining = np.array([g in remaining_ids for g in goal_ids])
-            probs = []
-            for h in human_ids:
-                est = beliefs[h]
-                p = np.zeros(len(goal_ids))
-                for gid, pr in zip(est.goal_ids, est.probabilities):
-                    p[goal_index[gid]] = pr
-                probs.append(p)
-            true_goals = [goal_index.get(m.goal_id, -1) for m in humans]
-            hands_now = [world.hands[h].copy() for h in human_ids]
-            hand_vel = [(a - b) / cfg.control_dt for a, b in zip(hands_now, hands_prev)]
-            hands_prev = hands_now
-            inp = PlannerInput(world.joint_positions, hands_now, remaining, probs, true_goals,
-                               qdot=world.joint_velocities, hand_velocities=hand_vel)
-            t0 = time.perf_counter()
-            decision = planner.decide(inp)
-            decision_times.append(time.perf_counter() - t0)
-            if decision.kind == "brake":
-                brakes += 1
-            world.command_trajectory(JOINT_NAMES, list(zip(decision.waypoints, decision.times)))
-            target = decision.target
-            for _ in range(substeps):
-                res = sim_step(world, humans)   # humans move, then the world steps
-                step += 1
-                if not world.moving and any(e.kind == 0 and e.agent_b in human_ids
-                                            for e in res.events):
-                    standing_contacts += 1
-                if res.taken:
-                    for cid, who in res.taken:
-                        if who != "robot" and target >= 0 and goal_ids[target] == cid:
-                            conflicts += 1
-                    sync_goals()
-                if step % hand_every == 0:
-                    for hid in human_ids:
-                        beliefs.update(hid, world.elapsed, world.hands[hid])
-                if world.done:
-                    break
+            t = world.elapsed
+            if k % human_every == 0:          # the human node's tick: move, publish the hand
+                for hid, p in humans.step(human_dt, world.remaining).items():
+                    world.set_hand(hid, p, stamp=t)
+                    loop.on_hand(hid, p, "world", t, t)
+                    beliefs.update(hid, t, p)
+                    publish_belief(hid, t)
+            if k % control_every == 0:        # the planner node's control timer
+                out = loop.step(t)
+                if isinstance(out, PlanRequest):
+                    decision = stack.planner.decide(out.input)
+                    trials.append(decision.stats.get("trials", 0))
+                    out = loop.complete(out, decision, t)
+                    if out is not None and out.action != "brake":
+                        target = out.target
+                send(out)
+            elif k % watchdog_every == 0:     # the planner node's watchdog timer
+                send(loop.watchdog(t))
+            res = world.step()                # the world node's tick
+            k += 1
+            if not world.moving and any(e.kind == 0 and e.agent_b in human_ids for e in res.events):
+                standing_contacts += 1
+            if res.taken:
+                for cid, who in res.taken:
+                    if who != "robot" and target >= 0 and goal_ids[target] == cid:
+                        conflicts += 1
+                publish_scene(world.elapsed)
+            send(loop.on_joint_state(names, world.joint_positions, world.joint_velocities,
+                                     world.elapsed, world.elapsed))
         summary = world.summary()
         contact_events = [e for e in world.events if e.kind == 0]
         hand_contacts = sum(1 for e in contact_events if e.agent_b in human_ids or e.agent_a in human_ids)
@@ -241,10 +274,11 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
         completion_time_s=summary["completion_time_s"],
         cans_by_agent=summary["cans_by_agent"],
         contacts=hand_contacts, contacts_scene=scene_contacts, events=events,
-        separation_violations=int(summary["safety_events"]["separation_violations"]),
+        separation_violations=int(se["separation_violations"]),
         min_separation_m=None if ms is None or not math.isfinite(ms) else float(ms),
-        brakes=brakes, conflicts=conflicts, decisions=len(decision_times),
-        decision_times_s=decision_times, wall_time_s=time.perf_counter() - wall0,
+        brakes=loop.counters["brakes"], conflicts=conflicts, decisions=loop.counters["decisions"],
+        decision_times_s=list(loop.decision_times), wall_time_s=time.perf_counter() - wall0,
         contacts_arm_standing=standing_contacts, protective_stops=int(se["protective_stops"]),
         speed_reductions=int(se["speed_reductions"]), watchdog=int(se["watchdog"]),
-        retreats=int(se["retreats"]))
+        retreats=int(se["retreats"]), planner_watchdogs=loop.watchdog_firings(),
+        trials_mean=float(np.mean(trials)) if trials else 0.0)

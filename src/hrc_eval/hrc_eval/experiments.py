@@ -23,14 +23,14 @@ from hrc_eval.paired import format_paired, paired_differences
 from hrc_planner.pomdp.decision_rules import HELP as DECISION_RULES
 from hrc_planner.pomdp.decision_rules import rule_type
 
-ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
+from hrc_planner.config import ALGORITHMS  # noqa: E402
 # Hostile humans (issue 9), each a preset of EpisodeConfig fields; explicit options win.
 HUMANS = {
     "nominal": {},
     # goal switches mid-reach: each reach (also a switched one) switches with p = 0.5
     "erratic": {"erratic_switch_prob": 0.5},
     # 2 m/s hands; the planner keeps its nominal 0.5 m/s model of them
-    "fast": {"human_speed": 2.0, "planner_human_speed": 0.5},
+    "fast": {"human_speed": 2.0},
     # not the planner's model: curved minimum-jerk reaches (peak 1.875 x the mean speed)
     # that hesitate and double back in 30 % of the reaches
     "curved": {"human_motion": "minjerk", "human_curvature": 0.3, "hesitate_prob": 0.3},
@@ -41,6 +41,33 @@ def episode_seeds(root_seed: int, episodes: int) -> list[int]:
     """Seeds of the episodes of a run: the same for every algorithm (paired comparison)."""
     ss = np.random.SeedSequence(root_seed)
     return [int(s.generate_state(1)[0]) for s in ss.spawn(episodes)]
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'0-19' -> 0..19; '3,5,8' -> [3, 5, 8]; both may be mixed ('0-4,10')."""
+    out: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        lo, sep, hi = part.partition("-")
+        if not lo.isdigit() or (sep and not hi.isdigit()):
+            raise ValueError(f"--seeds: expected 'A-B' or 'A,B,...' of non-negative integers, got {text!r}")
+        out.extend(range(int(lo), int(hi) + 1) if sep else [int(lo)])
+    if not out:
+        raise ValueError("--seeds: no seed given")
+    return out
+
+
+def parse_assignment(text: str) -> tuple:
+    """'NAME=VALUE' -> (NAME, VALUE as YAML reads it), checked against config/planner.yaml."""
+    import yaml
+    from hrc_planner.config import PARAMS, coerce
+    name, sep, value = text.partition("=")
+    if not sep or name not in PARAMS:
+        raise ValueError(f"--planner-param {text!r}: expected NAME=VALUE with NAME one of "
+                         f"config/planner.yaml's parameters")
+    return name, coerce(name, yaml.safe_load(value))
 
 
 def _run(cfg: EpisodeConfig) -> dict:
@@ -108,6 +135,8 @@ def aggregate(results: list[dict]) -> dict:
             "protective_stops_mean": float(np.mean([r.get("protective_stops", 0) for r in rs])),
             "speed_reductions_mean": float(np.mean([r.get("speed_reductions", 0) for r in rs])),
             "watchdog": int(sum(r.get("watchdog", 0) for r in rs)),
+            "planner_watchdogs": int(sum(r.get("planner_watchdogs", 0) for r in rs)),
+            "trials_mean": float(np.mean([r.get("trials_mean", 0.0) for r in rs])),
             "retreats_mean": float(np.mean([r.get("retreats", 0) for r in rs])),
         }
     return out
@@ -174,30 +203,34 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=0, help="root seed (episode seeds derive from it)")
     ap.add_argument("--out", default=None, help="output folder (default runs/experiments-<time>)")
     ap.add_argument("--workers", type=int, default=1, help="parallel processes (1: in-process)")
-    ap.add_argument("--trials-per-step", type=int, default=EpisodeConfig.trials_per_step,
-                    help="DESPOT trial budget per decision (deterministic); 0 to use --time-per-step")
-    ap.add_argument("--time-per-step", type=float, default=None,
-                    help="DESPOT wall-time budget per decision in s (machine-dependent results)")
-    ap.add_argument("--scenarios-k", type=int, default=EpisodeConfig.num_scenarios,
-                    help="DESPOT scenarios K")
-    ap.add_argument("--depth", type=int, default=EpisodeConfig.search_depth, help="DESPOT depth")
-    ap.add_argument("--pruning", type=float, default=0.0, help="DESPOT lambda")
-    ap.add_argument("--r-hum", type=float, default=EpisodeConfig.r_hum, help="R_hum of the planner's model")
-    ap.add_argument("--d-hum-margin", type=float, default=EpisodeConfig.d_hum_margin,
-                    help="m added to D_hum in the planner's model")
+    ap.add_argument("--seeds", default=None,
+                    help="explicit episode seeds instead of --episodes/--seed: '0-19' or '3,5,8' "
+                         "(run_stack.sh --seed N runs the same episode live)")
+    ap.add_argument("--trials-per-step", type=int, default=None,
+                    help="DESPOT trial budget per decision (default: the planner node's, "
+                         "config/planner.yaml); 0 to use --time-per-step alone")
+    ap.add_argument("--time-per-step", type=float, default=0.0,
+                    help="DESPOT wall-time cap per decision in s, as the node's time_budget_s "
+                         "(default 0: none, so results do not depend on the machine's load)")
+    ap.add_argument("--scenarios-k", type=int, default=None, help="DESPOT scenarios K")
+    ap.add_argument("--depth", type=int, default=None, help="DESPOT depth")
+    ap.add_argument("--pruning", type=float, default=None, help="DESPOT lambda")
+    ap.add_argument("--r-hum", type=float, default=None, help="R_hum of the planner's model")
+    ap.add_argument("--d-hum", type=float, default=None,
+                    help="D_hum of the planner's model, m (default: the scenario's)")
     for name, text in DECISION_RULES.items():   # DESPOT's decision rules: --x/--no-x, --x V
         flag = "--" + name.replace("_", "-")
         if rule_type(name) is bool:
-            ap.add_argument(flag, action=argparse.BooleanOptionalAction,
-                            default=getattr(EpisodeConfig, name), help=text)
+            ap.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=text)
         else:
-            ap.add_argument(flag, type=rule_type(name), default=getattr(EpisodeConfig, name),
-                            help=text)
+            ap.add_argument(flag, type=rule_type(name), default=None, help=text)
+    ap.add_argument("--planner-param", "-P", action="append", default=[], metavar="NAME=VALUE",
+                    help="any other parameter of config/planner.yaml, e.g. -P lookahead_steps=4")
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
     ap.add_argument("--human-speed", "--hand-speed", dest="human_speed", type=float, default=None,
-                    help=f"hand speed, m/s (default {EpisodeConfig.human_speed}; 'fast': 2.0)")
-    ap.add_argument("--human-noise", type=float, default=EpisodeConfig.human_noise)
+                    help="hand speed, m/s (default: config/human.yaml's; 'fast': 2.0)")
+    ap.add_argument("--human-noise", type=float, default=None)
     ap.add_argument("--erratic", type=float, default=None,
                     help="erratic goal-switch probability per reach (default 0; 'erratic': 0.5)")
     ap.add_argument("--human", choices=sorted(HUMANS), default="nominal",
@@ -208,17 +241,16 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--hesitate", type=float, default=None,
                     help="minjerk: probability a reach hesitates and doubles back")
     ap.add_argument("--planner-human-speed", type=float, default=None,
-                    help="hand speed in the planner's model (default: the true speed)")
+                    help="hand speed in the planner's model (default: config/planner.yaml's)")
     ap.add_argument("--no-safety", action="store_true",
                     help="turn off the world's speed and separation monitoring (the planner alone)")
     ap.add_argument("--no-retreat", action="store_true",
                     help="turn off the world's evasive retreat from a closing hand")
-    ap.add_argument("--command-timeout", type=float, default=EpisodeConfig.command_timeout_s,
+    ap.add_argument("--command-timeout", type=float, default=None,
                     help="world dead-man timeout, s (0 = off)")
-    ap.add_argument("--safety-human-speed", type=float, default=EpisodeConfig.safety_human_speed,
+    ap.add_argument("--safety-human-speed", type=float, default=None,
                     help="K of the protective separation distance, m/s")
-    ap.add_argument("--safety-reaction-time", type=float,
-                    default=EpisodeConfig.safety_reaction_time, help="T_r, s")
+    ap.add_argument("--safety-reaction-time", type=float, default=None, help="T_r, s")
     ap.add_argument("--cache-dir", default=None, help="roadmap cache folder")
     ap.add_argument("--no-progress", action="store_true")
     return ap
@@ -242,16 +274,28 @@ def main(argv=None) -> int:
                      ("planner_human_speed", args.planner_human_speed)):
         if val is not None:
             human[key] = val
+    try:
+        extra = tuple(parse_assignment(a) for a in args.planner_param)
+        seeds = parse_seeds(args.seeds) if args.seeds else episode_seeds(args.seed, args.episodes)
+    except ValueError as err:
+        print(f"run_experiments: {err}", file=sys.stderr)
+        return 2
     base = EpisodeConfig(
         scenario=args.scenario, max_time_s=args.max_time,
-        trials_per_step=args.trials_per_step or None, time_per_step_s=args.time_per_step,
+        trials_per_step=args.trials_per_step, time_per_step_s=args.time_per_step,
         num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
-        r_hum=args.r_hum, d_hum_margin=args.d_hum_margin, human_noise=args.human_noise,
-        cache_dir=args.cache_dir, safety=not args.no_safety, retreat=not args.no_retreat,
+        r_hum=args.r_hum, d_hum=args.d_hum, human_noise=args.human_noise,
+        cache_dir=args.cache_dir, safety=False if args.no_safety else None,
+        retreat=False if args.no_retreat else None,
         command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,
-        safety_reaction_time=args.safety_reaction_time,
+        safety_reaction_time=args.safety_reaction_time, planner=extra,
         **{name: getattr(args, name) for name in DECISION_RULES}, **human)
-    seeds = episode_seeds(args.seed, args.episodes)
+    try:
+        base.planner_config()
+    except ValueError as err:
+        print(f"run_experiments: {err}", file=sys.stderr)
+        return 2
+    args.episodes = len(seeds)
     configs = [replace(base, algorithm=a, seed=s) for a in algs for s in seeds]
     # Build (or load) the roadmap once before forking workers.
     from hrc_eval.episode import get_setup
@@ -272,6 +316,9 @@ def main(argv=None) -> int:
     doc = {"scenario": args.scenario, "episodes_per_algorithm": args.episodes, "seed": args.seed,
            "human": args.human, "safety": not args.no_safety,
            "config": {f.name: getattr(base, f.name) for f in fields(base) if f.name not in ("algorithm", "seed")},
+           "planner_config": {k: v for k, v in base.planner_config().as_dict().items()
+                              if k not in ("algorithm", "seed")},
+           "seeds": seeds,
            "wall_time_s": time.perf_counter() - t0, "algorithms": agg, "paired": paired,
            "episodes": results}
     doc.update(agg)  # per-algorithm keys at the top level too

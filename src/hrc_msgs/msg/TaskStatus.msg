@@ -9,6 +9,9 @@ string[] taken_ids
 string[] taken_by
 # Number of objects at the start of the episode.
 uint32 total
+# True once the episode's clock runs: the world waits until every node it was told to wait
+# for is ready (hrc_msgs/NodeReady on /hrc/ready), then starts it.
+bool started
 # Time since the episode started, seconds.
 float64 elapsed_s
 # True once no object is left.

@@ -29,6 +29,9 @@
     r_t: -1.0
     d_hum: 0.0
     d_far: 0.0
+    # The planner's model of the hand (hrc_sim's nominal human).
+    model_human_speed: 0.5
+    model_human_noise: 0.01
     lookahead_steps: 3
     # Watchdogs (brake on stale input). The human publishes hand points at 50 Hz and the
     # belief tracker a belief per hand point: 0.1 s is 5 missed messages and leaves time to
@@ -52,3 +55,8 @@
     cache_dir: ""
     seed: 0
     command: true
+    # The search runs in a worker process of its own: the node's callbacks (joint states at
+    # 100 Hz, hands and beliefs at 50 Hz, the watchdog) cannot take its CPU time or its GIL.
+    decision_worker: process
+    executor: events
+    summary_path: ""

@@ -12,7 +12,11 @@
     wait_for_subscribers: 0      # hold still until each hand topic has this many subscribers
     wait_for_goal_subscribers: 0 # ... and each true_goal topic this many (run_stack: the recorder)
     wait_for_belief_subscribers: 0 # ... and each goal_belief topic this many (run_stack: planner + recorder)
+    wait_for_start: false        # hold still until /task_status says started (run_stack: true)
     erratic_switch_prob: 0.0     # probability that a reach switches goal half-way
+    motion: "straight"           # reach model: straight or minjerk (curved, bell-shaped speed)
+    curvature: 0.25              # minjerk: sideways bow, fraction of the reach length
+    hesitate_prob: 0.0           # minjerk: probability a reach stops and doubles back
     rate_hz: 50.0                # hand points per second (fixed step 1/rate_hz)
     max_catchup_steps: 5         # steps run in one tick when the timer lags wall time
     log_throttle_s: 2.0          # s between repeated log lines of one kind

@@ -37,3 +37,4 @@
     summary_path: ""             # write the episode summary JSON here (done and on exit)
     trace_path: ""               # write a JSON-lines trace here (for render_episode)
     trace_rate_hz: 20.0          # trace lines per simulated second
+    wait_for_ready: ""           # nodes that must say ready on /hrc/ready first ("" = start at once)

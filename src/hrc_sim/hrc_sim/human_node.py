@@ -11,8 +11,7 @@ import math
 import sys
 import time
 
-from hrc_sim.node_util import (Param, Throttle, declare, help_requested, load_defaults,
-                               print_help, spin_node)
+from hrc_sim.node_util import Param, Throttle, declare, help_requested, load_defaults, print_help
 
 NODE = "human"
 SPEC = [
@@ -30,7 +29,12 @@ SPEC = [
           "the first reach's goal is then on record); 0: do not wait"),
     Param("wait_for_belief_subscribers", int, "... and every /<human>/goal_belief topic this many "
           "(a recorder: the belief during the first reach is then on record); 0: do not wait"),
+    Param("wait_for_start", bool, "hold the hands still until the world says the episode started "
+          "(/task_status started: true; the world waits for every node of its wait_for_ready)"),
     Param("erratic_switch_prob", float, "probability that a reach switches goal half-way"),
+    Param("motion", str, "reach model: straight (the paper's) or minjerk (curved, bell-shaped speed)"),
+    Param("curvature", float, "minjerk: sideways bow of a reach, fraction of its length"),
+    Param("hesitate_prob", float, "minjerk: probability that a reach stops and doubles back"),
     Param("rate_hz", float, "hand points per second; each step is 1/rate_hz simulated s"),
     Param("max_catchup_steps", int, "most steps run in one tick when the timer lags wall time"),
     Param("log_throttle_s", float, "s between repeated log lines of one kind"),
@@ -39,7 +43,10 @@ TOPICS = """
 publishes: /<human_id>/hand (geometry_msgs/PointStamped, frame world, reliable, depth 10)
            /<human_id>/true_goal (hrc_msgs/HumanGoal, reliable + transient local, depth 1)
            /diagnostics (diagnostic_msgs/DiagnosticArray, 1 Hz)
+           /hrc/ready (hrc_msgs/NodeReady, transient local: ready once the scene and the
+           listeners it waits for are there)
 subscribes: /scene (hrc_msgs/Scene, reliable + transient local, depth 1)
+            /task_status (hrc_msgs/TaskStatus, transient local; with wait_for_start)
 A /scene of another scenario or frame, with a duplicate, unknown or misplaced can or NaN/inf
 is rejected as a whole (the hands keep the last good one), counted as
 rejected.scene.<reason> on /diagnostics and logged, throttled.
@@ -74,25 +81,25 @@ def scene_reason(objects, scenario_cans: dict, scenario: str = "", expected_scen
 def make_node():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from geometry_msgs.msg import PointStamped
-    from hrc_msgs.msg import HumanGoal, Scene
+    from hrc_msgs.msg import HumanGoal, Scene, TaskStatus
     from rclpy.node import Node
 
+    from hrc_common.ready import ReadyAnnouncer
     from hrc_prm.scenario import load_scenario
-    from hrc_sim.human import HumanParams, humans_for_scenario
+    from hrc_sim.config import human_params, human_step_s
+    from hrc_sim.human import humans_for_scenario
     from hrc_sim.node_util import diag_values, qos_reliable
 
     class HumanNode(Node):
         def __init__(self):
             super().__init__(NODE)
             self.p = p = declare(self, SPEC, load_defaults(NODE, SPEC))
+            self.executor_kind = "events"   # the wait set in C++: far cheaper per message
             self.scenario = load_scenario(p["scenario"])
-            params = HumanParams(speed=p["speed"], noise=p["noise"], linger=p["linger"],
-                                 drop_pause=p["drop_pause"], start_delay=p["start_delay"],
-                                 erratic_switch_prob=p["erratic_switch_prob"],
-                                 grasp_distance=float(self.scenario.distances.d_g))
+            params = human_params(p, self.scenario)
             self.crowd = humans_for_scenario(self.scenario, params, seed=p["seed"],
                                              human_ids=[h.strip() for h in p["human_ids"].split(",") if h.strip()] or None)
-            self.dt = 1.0 / p["rate_hz"]
+            self.dt = human_step_s(p)
             self.throttle = Throttle(p["log_throttle_s"])
             self.pub_hand = {m.human_id: self.create_publisher(
                 PointStamped, f"/{m.human_id}/hand", qos_reliable(10)) for m in self.crowd}
@@ -101,6 +108,11 @@ def make_node():
                 for m in self.crowd}
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos_reliable(10))
             self.create_subscription(Scene, "/scene", self.on_scene, qos_reliable(1, latched=True))
+            self.announcer = ReadyAnnouncer(self, NODE)
+            self.world_started = not p["wait_for_start"]
+            if p["wait_for_start"]:
+                self.create_subscription(TaskStatus, "/task_status", self.on_status,
+                                         qos_reliable(1, latched=True))
             self.remaining: list[str] | None = None  # None until the first /scene
             self.counters = {"scenes": 0, "timer_overruns": 0}
             self.can_positions = {c.id: tuple(float(v) for v in c.position)
@@ -133,11 +145,18 @@ def make_node():
             if first:
                 self.get_logger().info(f"first /scene: {len(self.remaining)} cans")
 
+        def on_status(self, msg):
+            if msg.started and not self.world_started:
+                self.world_started = True
+                self.get_logger().info("the world started the episode")
+
         def ready(self) -> bool:
-            """A scene has arrived and every hand topic has its expected subscribers: the
-            episode's clock starts then (so a recorder or planner still discovering misses
-            nothing of the first reach)."""
+            """A scene has arrived and every hand topic has its expected subscribers (so a
+            recorder or planner still discovering misses nothing of the first reach): this
+            node is ready. The hands start then, or, with wait_for_start, once the world has
+            started the episode."""
             if self.remaining is None:
+                self.announcer.announce(False, "waiting for /scene")
                 return False
             need = int(self.p["wait_for_subscribers"])
             have = min(pub.get_subscription_count() for pub in self.pub_hand.values())
@@ -159,6 +178,9 @@ def make_node():
             if have < need:
                 self.throttle("waiting", self.get_logger().info,
                               f"holding the hands: {have} of {need} subscribers on the hand topics")
+                return False
+            self.announcer.announce(True, f"{len(self.remaining)} cans, {have} subscribers")
+            if not self.world_started:
                 return False
             self._t0 = time.monotonic()
             self.get_logger().info(f"starting ({len(self.remaining)} cans, {have} subscribers)")
@@ -223,7 +245,8 @@ def main(argv=None):
     if help_requested(argv):
         print_help(NODE, __doc__.split("\n\n")[0], SPEC, TOPICS)
         return 0
-    return spin_node(make_node, argv)
+    from hrc_common.node_runner import run_node
+    return run_node(make_node, argv, name=NODE)
 
 
 if __name__ == "__main__":

@@ -11,8 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from hrc_sim.node_util import (Param, Throttle, declare, help_requested, load_defaults,
-                               print_help, spin_node)
+from hrc_sim.node_util import Param, Throttle, declare, help_requested, load_defaults, print_help
 
 NODE = "world"
 SPEC = [
@@ -53,9 +52,11 @@ SPEC = [
     Param("workspace_margin", float,
           "m; hand points outside the table footprint grown by this are rejected"),
     Param("log_throttle_s", float, "s between repeated log lines of one kind"),
-    Param("summary_path", str, "write the episode summary JSON here (on done and on exit)"),
+    Param("summary_path", str, "write the episode summary JSON here (at done; on exit if not done)"),
     Param("trace_path", str, "write a JSON-lines trace here for render_episode ('' = off)"),
     Param("trace_rate_hz", float, "trace lines per simulated second"),
+    Param("wait_for_ready", str, "comma-separated nodes (e.g. human,belief_tracker,planner) that must "
+          "say ready on /hrc/ready before the episode clock starts; '' = start at once"),
 ]
 TOPICS = """
 publishes: /joint_states (sensor_msgs/JointState, reliable, depth 10, every tick)
@@ -65,6 +66,10 @@ publishes: /joint_states (sensor_msgs/JointState, reliable, depth 10, every tick
            /markers (visualization_msgs/MarkerArray), /diagnostics (diagnostic_msgs/DiagnosticArray)
 subscribes: /arm_controller/joint_trajectory (trajectory_msgs/JointTrajectory, reliable, depth 10)
             /<human_id>/hand (geometry_msgs/PointStamped, reliable, depth 10), e.g. /human/hand
+            /hrc/ready (hrc_msgs/NodeReady, transient local; with wait_for_ready)
+Until every node in wait_for_ready has said ready, the world publishes the arm at rest, the
+scene and /task_status (started: false) but does not step: the episode clock (elapsed_s,
+completion_time_s) starts when the graph is ready, not when this process is.
 """
 
 
@@ -72,7 +77,8 @@ def make_node():
     import numpy as np
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from geometry_msgs.msg import Point, Pose, Vector3
-    from hrc_msgs.msg import Scene, SafetyEvent as SafetyEventMsg, SceneObject, TaskStatus
+    from hrc_common.ready import READY_TOPIC, ReadyGate, parse_names, ready_qos
+    from hrc_msgs.msg import NodeReady, Scene, SafetyEvent as SafetyEventMsg, SceneObject, TaskStatus
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
@@ -85,31 +91,17 @@ def make_node():
     from hrc_sim.episode import trace_line
     from hrc_sim.inputs import (StampChecker, StampRules, check_duration, check_hand,
                                 check_point_derivatives, stamp_seconds, workspace_box)
-    from hrc_sim.retreat import RetreatParams
-    from hrc_sim.safety import SafetyParams
-    from hrc_sim.world import World, WorldParams
+    from hrc_sim.config import world_params
+    from hrc_sim.world import World
 
     class WorldNode(Node):
         def __init__(self):
             super().__init__(NODE)
             self.p = declare(self, SPEC, load_defaults(NODE, SPEC))
+            self.executor_kind = "events"   # the wait set in C++: far cheaper per message
             p = self.p
             self.scenario = load_scenario(p["scenario"])
-            self.world = World(self.scenario, params=WorldParams(
-                dt=p["dt"], grasp_approach_radius=p["grasp_approach_radius"],
-                hand_grasp_dwell=p["hand_grasp_dwell"], hand_grasp_still=p["hand_grasp_still"],
-                stop_on_reject=p["stop_on_reject"], command_timeout_s=p["command_timeout_s"],
-                safety=SafetyParams(
-                    enabled=p["safety_enabled"], human_speed=p["safety_human_speed"],
-                    reaction_time=p["safety_reaction_time"], intrusion=p["safety_intrusion"],
-                    human_uncertainty=p["safety_human_uncertainty"],
-                    robot_uncertainty=p["safety_robot_uncertainty"],
-                    hysteresis=p["safety_hysteresis"],
-                    stale_hand_after=p["safety_stale_hand_after_s"]),
-                retreat=RetreatParams(
-                    enabled=p["retreat_enabled"], distance=p["retreat_distance"],
-                    lead_time=p["retreat_lead_time"],
-                    keep_out=p["retreat_keep_out"], closing_speed=p["retreat_closing_speed"])))
+            self.world = World(self.scenario, params=world_params(p))
             self.traj_stamps = StampChecker(StampRules(p["max_stamp_future_s"], p["max_stamp_age_s"]))
             self.hand_stamps = {h: StampChecker(StampRules(p["max_stamp_future_s"],
                                                            p["max_hand_age_s"]))
@@ -130,6 +122,12 @@ def make_node():
                 self.create_subscription(PointStamped, f"/{hid}/hand",
                                          lambda msg, hid=hid: self.on_hand(hid, msg),
                                          qos_reliable(10))
+            self._created = time.monotonic()
+            self.ready_wait_s = 0.0
+            self.gate = ReadyGate(parse_names(p["wait_for_ready"]))
+            self.started = not self.gate.awaited
+            if not self.started:
+                self.create_subscription(NodeReady, READY_TOPIC, self.on_ready, ready_qos(100))
             self.accepted_trajectories = 0
             self.hand_messages = 0
             self.overruns = 0
@@ -153,6 +151,18 @@ def make_node():
                 f"{self.world.human_ids}), dt {self.world.dt} s, {p['rate_hz']} Hz")
 
         # -- inputs ----------------------------------------------------------------------
+        def on_ready(self, msg):
+            if self.started or not self.gate.update(msg.node, msg.ready, msg.detail):
+                return
+            if self.gate.open:
+                self.started = True
+                self.ready_wait_s = time.monotonic() - self._created
+                self.get_logger().info(f"episode started: {', '.join(self.gate.awaited)} ready")
+                self.publish_status()
+            else:
+                self.get_logger().info(f"waiting for {', '.join(self.gate.waiting())}",
+                                       throttle_duration_sec=self.p["log_throttle_s"])
+
         def now_s(self):
             return self.get_clock().now().nanoseconds * 1e-9
 
@@ -217,7 +227,15 @@ def make_node():
         # -- the loop --------------------------------------------------------------------
         def tick(self):
             w = self.world
-            if self._t0 is None:  # the clock starts at the first tick, not at construction
+            if not self.started:   # the graph is not ready: the arm rests, nothing steps
+                self.publish_joints()
+                now = time.monotonic()
+                if now - self._last["status"] >= 1.0 / self.p["status_rate_hz"]:
+                    self.publish_status()
+                if now - self._last["diag"] >= 1.0 / self.p["diagnostics_rate_hz"]:
+                    self.publish_diagnostics()
+                return
+            if self._t0 is None:  # the clock starts at the first tick once started
                 self._t0 = time.monotonic()
             due = int((time.monotonic() - self._t0) / w.dt) + self._steps_base - w.steps
             if due > self.p["max_catchup_steps"]:
@@ -301,6 +319,7 @@ def make_node():
             msg.taken_ids = [c for c, _ in w.taken]
             msg.taken_by = [a for _, a in w.taken]
             msg.total = w.total
+            msg.started = bool(self.started)
             msg.elapsed_s = float(w.elapsed)
             msg.done = w.done
             self.pub_status.publish(msg)
@@ -382,7 +401,8 @@ def make_node():
                         "retreating": bool(w.retreat is not None and w.retreat.active),
                         "deferred_commands": w.deferred_commands,
                         "watchdog": w.counts["watchdog"],
-                        "watchdog_tripped": w.watchdog_tripped})
+                        "watchdog_tripped": w.watchdog_tripped,
+                        "started": self.started})
             return out
 
         def publish_diagnostics(self):
@@ -406,13 +426,16 @@ def make_node():
                 return
             data = self.world.summary()
             data["timer_overruns"] = self.overruns
+            data["started"] = self.started
+            data["ready_wait_s"] = round(self.ready_wait_s, 3)
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             tmp = Path(str(path) + ".tmp")
             tmp.write_text(json.dumps(data, indent=2))
             tmp.replace(path)
 
         def shutdown(self):
-            self.write_summary()
+            if not self._done_logged:   # the summary written at done is the episode's
+                self.write_summary()
             if self._trace is not None:
                 self._trace.close()
                 self._trace = None
@@ -426,7 +449,8 @@ def main(argv=None):
     if help_requested(argv):
         print_help(NODE, __doc__.split("\n\n")[0], SPEC, TOPICS)
         return 0
-    return spin_node(make_node, argv)
+    from hrc_common.node_runner import run_node
+    return run_node(make_node, argv, name=NODE)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,58 @@
+"""The world's and the human's settings from their node configuration, for nodes and runner.
+
+config/world.yaml and config/human.yaml hold the shipped values. The world and human nodes
+turn their declared parameters into the cores' parameter objects with these functions, and
+the headless runner does the same from the same files (plus its overrides), so a headless
+episode runs the world and the person that the live graph runs. No rclpy.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import yaml
+
+from hrc_sim.human import HumanParams
+from hrc_sim.node_util import config_path
+from hrc_sim.retreat import RetreatParams
+from hrc_sim.safety import SafetyParams
+from hrc_sim.world import WorldParams
+
+
+def node_defaults(node: str) -> dict[str, Any]:
+    """The shipped parameter values of the `world` or `human` node."""
+    data = yaml.safe_load(config_path(node).read_text()) or {}
+    return dict((data.get("/**") or {}).get("ros__parameters") or {})
+
+
+def world_params(p: Mapping[str, Any]) -> WorldParams:
+    """WorldParams from world-node parameter values (every key of config/world.yaml)."""
+    return WorldParams(
+        dt=float(p["dt"]), grasp_approach_radius=float(p["grasp_approach_radius"]),
+        hand_grasp_dwell=float(p["hand_grasp_dwell"]), hand_grasp_still=float(p["hand_grasp_still"]),
+        stop_on_reject=bool(p["stop_on_reject"]), command_timeout_s=float(p["command_timeout_s"]),
+        safety=SafetyParams(
+            enabled=bool(p["safety_enabled"]), human_speed=float(p["safety_human_speed"]),
+            reaction_time=float(p["safety_reaction_time"]), intrusion=float(p["safety_intrusion"]),
+            human_uncertainty=float(p["safety_human_uncertainty"]),
+            robot_uncertainty=float(p["safety_robot_uncertainty"]),
+            hysteresis=float(p["safety_hysteresis"]),
+            stale_hand_after=float(p["safety_stale_hand_after_s"])),
+        retreat=RetreatParams(
+            enabled=bool(p["retreat_enabled"]), distance=float(p["retreat_distance"]),
+            lead_time=float(p["retreat_lead_time"]), keep_out=float(p["retreat_keep_out"]),
+            closing_speed=float(p["retreat_closing_speed"])))
+
+
+def human_params(p: Mapping[str, Any], scenario) -> HumanParams:
+    """HumanParams from human-node parameter values; the grasp distance is the scenario's."""
+    return HumanParams(
+        speed=float(p["speed"]), noise=float(p["noise"]), linger=float(p["linger"]),
+        drop_pause=float(p["drop_pause"]), start_delay=float(p["start_delay"]),
+        erratic_switch_prob=float(p["erratic_switch_prob"]), motion=str(p["motion"]),
+        curvature=float(p["curvature"]), hesitate_prob=float(p["hesitate_prob"]),
+        grasp_distance=float(scenario.distances.d_g))
+
+
+def human_step_s(p: Mapping[str, Any]) -> float:
+    """The human's fixed step: one hand point per step, rate_hz of them per second."""
+    return 1.0 / float(p["rate_hz"])
