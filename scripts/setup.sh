@@ -138,4 +138,17 @@ else
   say "build up to date (src/ unchanged)"
 fi
 
+# --- numba's cache of the planner's kernels ------------------------------------------------
+# Compiled once here, not by the first planner to start (which would take many seconds).
+kernels_hash="$( (sha256sum src/hrc_planner/hrc_planner/pomdp/*.py; echo "$req_hash") | sha256sum | cut -d' ' -f1)"
+kernels_stamp="$ROOT/install/.hrc-kernels.sha256"
+if [ "$FORCE" = 1 ] || [ ! -f "$kernels_stamp" ] || [ "$(cat "$kernels_stamp")" != "$kernels_hash" ]; then
+  say "compiling the planner's kernels into numba's cache"
+  if (set +u; source "$ROOT/install/setup.bash"; set -u; "$PYV" -m hrc_planner.warm_up); then
+    echo "$kernels_hash" > "$kernels_stamp"
+  else
+    say "WARNING: compiling the kernels failed; the planner will compile them when it starts"
+  fi
+fi
+
 say "done in $(( $(date +%s) - t0 )) s. Use it with: source install/setup.bash"

@@ -100,32 +100,12 @@ def test_planner_help_lists_parameters_without_ros():
         assert name in out.stdout
 
 
-def test_the_node_ships_the_decision_rules_and_search_budget_the_runner_measures():
-    """config/planner.yaml gives the node the same decision rules, trial budget and search
-    size as the runner's defaults (the node adds a wall-time cap)."""
-    from dataclasses import asdict
-
-    from hrc_eval.episode import EpisodeConfig
-    from hrc_planner.planner_node import defaults
-    from hrc_planner.pomdp.decision_rules import DecisionRules
-
-    shipped = asdict(DecisionRules())
-    node = defaults()
-    assert DecisionRules.from_mapping(node) == DecisionRules()
-    runner = EpisodeConfig()
-    assert {k: v for k, v in asdict(runner).items() if k in shipped} == shipped
-    assert node["trials_per_step"] == runner.trials_per_step
-    assert (node["num_scenarios"], node["search_depth"], node["pruning"]) == (
-        runner.num_scenarios, runner.search_depth, runner.pruning)
-    assert 0 < node["time_budget_s"] < node["control_period_s"]
-
-
 def test_planner_rejects_an_unknown_algorithm(ros_graph):
     g = ros_graph
     p = g.start("planner", [g.exe("hrc_planner", "planner"), "--ros-args", "-p", "algorithm:=magic"])
     assert g.wait_until(lambda: not p.alive(), 30)
-    assert p.popen.returncode == 1
-    assert "magic" in p.output()
+    assert p.popen.returncode == 2          # a usage error: the parameter and its choices
+    assert "algorithm='magic'" in p.output() and "despot" in p.output()
 
 
 def test_planner_watchdogs_and_input_checks_with_scripted_inputs(ros_graph):

@@ -24,10 +24,13 @@ class UsageError(ValueError):
 
 
 def install_stop_signals() -> threading.Event:
-    """SIGINT and SIGTERM set the returned event (instead of raising or shutting down)."""
+    """SIGINT and SIGTERM set the returned event (instead of raising or shutting down); its
+    `signal_name` says which came."""
     stop = threading.Event()
+    stop.signal_name = ""
 
-    def on_signal(_signum, _frame):
+    def on_signal(signum, _frame):
+        stop.signal_name = signal.Signals(signum).name
         stop.set()
 
     signal.signal(signal.SIGINT, on_signal)
@@ -67,6 +70,7 @@ def run_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None, *,
         ex.add_node(node)
         while not stop.is_set() and not getattr(node, "finished", False):
             ex.spin_once(timeout_sec=SPIN_PERIOD_S)
+        node.get_logger().info(f"shutting down ({stop.signal_name or 'finished'})")
     except UsageError as err:
         print(f"[{name}] error: {err}", file=sys.stderr)
         code = 2

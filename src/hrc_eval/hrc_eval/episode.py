@@ -23,6 +23,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+# The live node's search takes this long from request to command (bench_live: median
+# request-to-command latency of the shipped 12-trial DESPOT on the 2-core development
+# machine, 38-49 ms); the runner delays a search's command by it, as the graph does.
+SEARCH_DELAY_S = 0.04
+SEARCHING = ("despot", "oracle")
+ALGORITHMS_HEADLESS = ("despot", "predict_then_act", "greedy", "oracle", "none")
+
 # EpisodeConfig field -> (node configuration, parameter) it overrides
 _PLANNER_FIELDS = {"trials_per_step": "trials_per_step", "time_per_step_s": "time_budget_s",
                    "num_scenarios": "num_scenarios", "search_depth": "search_depth",
@@ -49,6 +56,10 @@ class EpisodeConfig:
     algorithm: str = "despot"
     seed: int = 0
     max_time_s: float = 120.0
+    # s from a control step's request to its command taking effect, while the world goes on;
+    # None: as the planner node (SEARCH_DELAY_S for DESPOT and the oracle, none for the
+    # baselines, whose decisions take 1-7 ms live)
+    decision_delay_s: float | None = None
     # DESPOT (hrc_planner.config.PARAMS); time_per_step_s 0: no wall-time cap (see above)
     trials_per_step: int | None = None
     time_per_step_s: float | None = 0.0
@@ -85,12 +96,18 @@ class EpisodeConfig:
     human: tuple = ()
     world: tuple = ()
 
+    def delay_s(self) -> float:
+        if self.decision_delay_s is not None:
+            return float(self.decision_delay_s)
+        return SEARCH_DELAY_S if self.algorithm in SEARCHING else 0.0
+
     def planner_config(self):
         """The planner's PlannerConfig: planner.yaml with this episode's changes."""
         from hrc_planner.config import PlannerConfig
         changes = {p: getattr(self, f) for f, p in _PLANNER_FIELDS.items() if getattr(self, f) is not None}
         changes.update(dict(self.planner))
-        changes.update(scenario=self.scenario, algorithm=self.algorithm, seed=self.seed,
+        changes.update(scenario=self.scenario, seed=self.seed,
+                       algorithm="greedy" if self.algorithm == "none" else self.algorithm,
                        cache_dir=self.cache_dir or "")
         return PlannerConfig.shipped(**changes)
 
@@ -131,6 +148,7 @@ class EpisodeResult:
     speed_reductions: int = 0
     watchdog: int = 0                # the world's dead-man
     retreats: int = 0
+    taken: list = field(default_factory=list)   # [{"id", "by", "t"}] in the order taken
     planner_watchdogs: int = 0       # the control loop's input watchdogs that fired
     trials_mean: float = 0.0         # DESPOT trials per decision
 
@@ -226,8 +244,10 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     watchdog_every = max(1, int(round(stack.config.watchdog_period_s / dt)))
     human_dt = human_every * dt
     conflicts = standing_contacts = 0
-    trials = []
     target = -1
+    delay_steps = max(0, int(round(cfg.delay_s() / dt)))
+    plan = cfg.algorithm != "none"   # none: no planner, the arm holds its pose (run_stack's none)
+    pending = None          # (step at which the search returns, request, decision)
     k = 0
     try:
         while not world.done and world.elapsed < cfg.max_time_s:
@@ -238,17 +258,22 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                     loop.on_hand(hid, p, "world", t, t)
                     beliefs.update(hid, t, p)
                     publish_belief(hid, t)
-            if k % control_every == 0:        # the planner node's control timer
+            if plan and k % control_every == 0:   # the planner node's control timer
+                if not loop.armed:
+                    loop.readiness(t)
                 out = loop.step(t)
                 if isinstance(out, PlanRequest):
-                    decision = stack.planner.decide(out.input)
-                    trials.append(decision.stats.get("trials", 0))
-                    out = loop.complete(out, decision, t)
-                    if out is not None and out.action != "brake":
-                        target = out.target
-                send(out)
-            elif k % watchdog_every == 0:     # the planner node's watchdog timer
+                    pending = (k + delay_steps, out, stack.planner.decide(out.input))
+                else:
+                    send(out)
+            elif plan and k % watchdog_every == 0:   # the planner node's watchdog timer
                 send(loop.watchdog(t))
+            if pending is not None and k >= pending[0]:   # the search's answer arrives
+                out = loop.complete(pending[1], pending[2], t)
+                pending = None
+                if out is not None and out.action != "brake":
+                    target = out.target
+                send(out)
             res = world.step()                # the world node's tick
             k += 1
             if not world.moving and any(e.kind == 0 and e.agent_b in human_ids for e in res.events):
@@ -272,7 +297,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     return EpisodeResult(
         config=asdict(cfg), done=bool(summary["done"]),
         completion_time_s=summary["completion_time_s"],
-        cans_by_agent=summary["cans_by_agent"],
+        cans_by_agent=summary["cans_by_agent"], taken=summary["taken"],
         contacts=hand_contacts, contacts_scene=scene_contacts, events=events,
         separation_violations=int(se["separation_violations"]),
         min_separation_m=None if ms is None or not math.isfinite(ms) else float(ms),
@@ -281,4 +306,4 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
         contacts_arm_standing=standing_contacts, protective_stops=int(se["protective_stops"]),
         speed_reductions=int(se["speed_reductions"]), watchdog=int(se["watchdog"]),
         retreats=int(se["retreats"]), planner_watchdogs=loop.watchdog_firings(),
-        trials_mean=float(np.mean(trials)) if trials else 0.0)
+        trials_mean=float(np.mean(loop.trials)) if loop.trials else 0.0)

@@ -23,7 +23,7 @@ from hrc_eval.paired import format_paired, paired_differences
 from hrc_planner.pomdp.decision_rules import HELP as DECISION_RULES
 from hrc_planner.pomdp.decision_rules import rule_type
 
-from hrc_planner.config import ALGORITHMS  # noqa: E402
+from hrc_eval.episode import ALGORITHMS_HEADLESS as ALGORITHMS  # noqa: E402
 # Hostile humans (issue 9), each a preset of EpisodeConfig fields; explicit options win.
 HUMANS = {
     "nominal": {},
@@ -226,6 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
             ap.add_argument(flag, type=rule_type(name), default=None, help=text)
     ap.add_argument("--planner-param", "-P", action="append", default=[], metavar="NAME=VALUE",
                     help="any other parameter of config/planner.yaml, e.g. -P lookahead_steps=4")
+    ap.add_argument("--decision-delay", type=float, default=None,
+                    help="s from a control step to its command taking effect (default: as the "
+                         "live node, 0.04 s for DESPOT and the oracle, 0 for the baselines)")
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
     ap.add_argument("--human-speed", "--hand-speed", dest="human_speed", type=float, default=None,
@@ -289,6 +292,7 @@ def main(argv=None) -> int:
         retreat=False if args.no_retreat else None,
         command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,
         safety_reaction_time=args.safety_reaction_time, planner=extra,
+        decision_delay_s=args.decision_delay,
         **{name: getattr(args, name) for name in DECISION_RULES}, **human)
     try:
         base.planner_config()

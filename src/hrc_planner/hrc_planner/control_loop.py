@@ -93,6 +93,8 @@ class ControlLoop:
         self.rejections = inputs.Rejections(log, period=cfg.log_throttle_s)
         self.decision_times: list[float] = []   # planning time of each decision, s
         self.latencies: list[float] = []        # request to completion on the loop's clock, s
+        self.trials: list[int] = []             # DESPOT trials of each decision
+        self.armed = False          # watchdog firings count once every input was fresh together
         self.braking = False        # a stale-input brake was sent and nothing moved since
         self.brake_pending = ""     # a brake waiting for a joint state fresh enough to stop from
         self.last_brake_at = -math.inf
@@ -174,7 +176,7 @@ class ControlLoop:
         watchdog's firing (fresh -> stale) with a throttled log line and an event."""
         for name, dog in self.dogs.items():
             edge = dog.update(now)
-            if edge == "fired":
+            if edge == "fired" and self.armed:
                 detail = f"no valid {name} for {dog.age(now):.3f} s > {dog.timeout:g} s: braking"
                 self.rejections.fire(name, detail)
                 self.event(name, detail)
@@ -204,8 +206,13 @@ class ControlLoop:
 
     def readiness(self, now: float) -> tuple[bool, str]:
         """Ready for an episode: every input fresh (the caller adds its own conditions, such
-        as a warm model)."""
+        as a warm model). The first time it is, the watchdogs are armed: an input that goes
+        stale after that is a watchdog firing; one that was slow to start is not."""
         reason = self.stale_reason(now)
+        if not reason and not self.armed:
+            self.armed = True
+            for dog in self.dogs.values():
+                dog.fired = 0
         return (not reason, reason or "inputs fresh")
 
     def watchdog_firings(self) -> int:
@@ -288,6 +295,7 @@ class ControlLoop:
         self.counters["decisions"] += 1
         self.decision_times.append(float(decision.planning_time_s))
         self.latencies.append(float(now - request.issued_at))
+        self.trials.append(int(decision.stats.get("trials", 0)))
         if decision.kind == "brake":
             self.counters["brakes"] += 1
         reason = self.stale_reason(now)
@@ -323,6 +331,9 @@ class ControlLoop:
         out["decision_time_p99_s"] = pct(self.decision_times, 99)
         out["decision_latency_p50_s"] = pct(self.latencies, 50)
         out["decision_latency_p99_s"] = pct(self.latencies, 99)
+        out["trials_mean"] = float(np.mean(self.trials)) if self.trials else None
+        out["decision_times_s"] = [round(x, 5) for x in self.decision_times]
+        out["trials"] = list(self.trials)
         return out
 
     def _remaining_mask(self) -> np.ndarray:

@@ -161,7 +161,8 @@ def make_node():
             now = self.now()
             if not self.warm:
                 self.ready.announce(False, "warming up the model")
-                return self.loop.brake("warming up", now)
+                stale = self.loop.stale_reason(now)
+                return self.loop.brake("warming up" + (f"; {stale}" if stale else ""), now)
             ok, detail = self.loop.readiness(now)
             if not self.ready.ready:
                 self.ready.announce(ok, f"model warm, {detail}")

@@ -135,6 +135,7 @@ class World:
         self._remaining = [c.id for c in sorted(scenario.cans, key=lambda c: _id_key(c.id))]
         self.total = len(self._remaining)
         self.taken: list[tuple[str, str]] = []
+        self.taken_at: list[float] = []     # episode time of each take, s
         self.events: list[SafetyEvent] = []
         self.elapsed = 0.0
         self.steps = 0
@@ -465,6 +466,7 @@ class World:
     def _take(self, can_id: str, agent: str) -> None:
         self._remaining.remove(can_id)
         self.taken.append((can_id, agent))
+        self.taken_at.append(self.elapsed)
         body = self._can_bodies.pop(can_id)
         self._pb.removeBody(body, physicsClientId=self._cid)
         self._scene_changed = True
@@ -587,7 +589,8 @@ class World:
             "elapsed_s": round(self.elapsed, 9),
             "total": self.total,
             "remaining": self.remaining,
-            "taken": [{"id": c, "by": a} for c, a in self.taken],
+            "taken": [{"id": c, "by": a, "t": round(t, 6)}
+                      for (c, a), t in zip(self.taken, self.taken_at)],
             "cans_by_agent": self.cans_by_agent(),
             "min_separation_m": None if math.isinf(self.min_separation) else self.min_separation,
             "safety_events": {
