@@ -75,3 +75,25 @@ def test_every_node_of_the_stack_stops_cleanly(ros_graph, tmp_path, sig):
     assert (tmp_path / "planner.json").stat().st_size > 0     # what was to be written, was
     assert (tmp_path / "world.json").stat().st_size > 0
     assert (tmp_path / "bag" / "metadata.yaml").exists()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_the_player_stops_cleanly_mid_replay(ros_graph, tmp_path, sig):
+    """`play` looping a bag (here a short recording of the world alone) stops on the signal."""
+    g = ros_graph
+    rec = g.start("record", node_argv(g, "record", tmp_path))
+    world = g.start("world", node_argv(g, "world", tmp_path))
+    assert g.wait_until(lambda: "recording /joint_states" in rec.output(), 60), rec.output()[-2000:]
+    time.sleep(1.0)
+    for p in (world, rec):
+        p.signal_group(signal.SIGINT)
+        assert g.wait_until(lambda: not p.alive(), 15)
+    play = g.start("play", [g.exe("hrc_eval", "play"), str(tmp_path / "bag"), "--ros-args",
+                            "-p", "loop:=true"])
+    assert g.wait_until(lambda: g.node.count_publishers("/joint_states") >= 1, 30)
+    time.sleep(1.0)
+    play.signal_group(sig)
+    assert g.wait_until(lambda: not play.alive(), 15), "play did not stop"
+    out = play.output()
+    assert play.popen.returncode == 0, out[-2000:]
+    assert not [line for line in out.splitlines() if ERROR_LINE.search(line)], out[-2000:]

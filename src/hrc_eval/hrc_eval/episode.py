@@ -259,8 +259,6 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                     beliefs.update(hid, t, p)
                     publish_belief(hid, t)
             if plan and k % control_every == 0:   # the planner node's control timer
-                if not loop.armed:
-                    loop.readiness(t)
                 out = loop.step(t)
                 if isinstance(out, PlanRequest):
                     pending = (k + delay_steps, out, stack.planner.decide(out.input))

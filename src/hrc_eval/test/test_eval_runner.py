@@ -88,3 +88,44 @@ def test_paired_differences_are_taken_per_seed_and_count_wins():
     assert p["episodes"] == 3 and p["faster"] == 2 and p["slower"] == 1
     assert p["mean_s"] == pytest.approx(22.0 / 3) and p["median_s"] == pytest.approx(-1.0)
     assert paired_differences(rs, "oracle") == {}
+
+
+def test_explicit_seeds_are_the_episodes_run(tmp_path):
+    from hrc_eval.experiments import parse_seeds
+    assert parse_seeds("0-3,7") == [0, 1, 2, 3, 7] and parse_seeds("5") == [5]
+    with pytest.raises(ValueError):
+        parse_seeds("a-b")
+    out = tmp_path / "exp"
+    assert main(["--algorithms", "greedy", "--seeds", "3,5", "--out", str(out), "--no-progress"]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["seeds"] == [3, 5]
+    assert [e["config"]["seed"] for e in res["episodes"]] == [3, 5]
+    assert main(["--algorithms", "greedy", "--seeds", "x", "--out", str(out)]) == 2
+    assert main(["--algorithms", "greedy", "-P", "nonsense=1", "--out", str(out)]) == 2
+
+
+def test_the_runner_plans_with_the_shipped_configuration_but_the_wall_time_cap():
+    """What run_experiments measures is config/planner.yaml: one file for node and runner;
+    only the load-dependent 70 ms cap is off (documented in hrc_eval.episode)."""
+    from hrc_planner.config import PlannerConfig
+    assert EpisodeConfig().planner_config() == PlannerConfig.shipped(time_budget_s=0.0)
+    assert EpisodeConfig(trials_per_step=7).planner_config().trials_per_step == 7
+
+
+def test_a_search_command_takes_effect_after_the_decision_delay():
+    """The runner's DESPOT commands arrive 40 ms after their control step, as live; with no
+    delay the episode is another one."""
+    slow = run_episode(EpisodeConfig(algorithm="despot", seed=2, **FAST))
+    instant = run_episode(EpisodeConfig(algorithm="despot", seed=2, decision_delay_s=0.0, **FAST))
+    assert EpisodeConfig(algorithm="despot").delay_s() == pytest.approx(0.04)
+    assert EpisodeConfig(algorithm="greedy").delay_s() == 0.0
+    assert slow.done and instant.done
+    assert (slow.completion_time_s, slow.min_separation_m, slow.brakes) != \
+        (instant.completion_time_s, instant.min_separation_m, instant.brakes)
+
+
+def test_no_planner_leaves_the_table_to_the_human():
+    r = run_episode(EpisodeConfig(algorithm="none", seed=1, max_time_s=60.0))
+    assert r.done and r.cans_by_agent["robot"] == 0 and r.decisions == 0
+    assert [t["by"] for t in r.taken] == ["human"] * 6
+    assert all(a["t"] < b["t"] for a, b in zip(r.taken, r.taken[1:]))

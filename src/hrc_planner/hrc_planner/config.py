@@ -99,6 +99,16 @@ def defaults() -> dict:
     return {n: coerce(n, params[n]) for n in PARAMS}
 
 
+def help_text(summary: str, topics: str) -> str:
+    """The planner node's --help: usage, what it does, its topics and every parameter."""
+    d = defaults()
+    lines = [f"usage: ros2 run {PACKAGE} {NODE} [--ros-args -p NAME:=VALUE ... | --params-file FILE]",
+             "", summary.strip(), "", topics.strip(), "", f"parameters (defaults from {config_path()}):"]
+    lines += [f"  {name} ({typ.__name__}, default {d[name]!r})\n      {desc}"
+              for name, (typ, desc) in PARAMS.items()]
+    return "\n".join(lines)
+
+
 def coerce(name: str, value: Any) -> Any:
     """`value` as parameter `name`'s type (an int for a float is fine, 1.5 for an int is not);
     ValueError with the parameter's name otherwise."""

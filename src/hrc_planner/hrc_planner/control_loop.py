@@ -94,7 +94,8 @@ class ControlLoop:
         self.decision_times: list[float] = []   # planning time of each decision, s
         self.latencies: list[float] = []        # request to completion on the loop's clock, s
         self.trials: list[int] = []             # DESPOT trials of each decision
-        self.armed = False          # watchdog firings count once every input was fresh together
+        self.armed = False          # watchdog firings count from here (see stale_reason)
+        self.episode_started: bool | None = None   # the world's word, when there is a world
         self.braking = False        # a stale-input brake was sent and nothing moved since
         self.brake_pending = ""     # a brake waiting for a joint state fresh enough to stop from
         self.last_brake_at = -math.inf
@@ -161,6 +162,11 @@ class ControlLoop:
         self.remaining = ids
         self.have_scene = True
 
+    def on_task_status(self, started: bool) -> None:
+        """The world's /task_status: whether the episode's clock runs (scripts/run_stack.sh
+        holds it until the graph is ready)."""
+        self.episode_started = bool(started)
+
     def on_true_goal(self, h: str, goal_id: str) -> None:
         """Ground truth for the oracle baseline (no other planner uses it)."""
         if h in self.true_goal:
@@ -173,10 +179,16 @@ class ControlLoop:
     # -- watchdogs ----------------------------------------------------------------------------
     def stale_reason(self, now: float) -> str:
         """Why the arm must not move now ('' when every input is fresh); also counts each
-        watchdog's firing (fresh -> stale) with a throttled log line and an event."""
+        watchdog's firing (fresh -> stale) with a throttled log line and an event.
+
+        Firings count once the watchdogs are armed: the first time every input is fresh at
+        once during the episode (when a world says whether it runs, once it does). Inputs
+        slow to start, and the stalls of a graph still starting up, are not faults."""
         for name, dog in self.dogs.items():
             edge = dog.update(now)
-            if edge == "fired" and self.armed:
+            if not self.armed:
+                continue
+            if edge == "fired":
                 detail = f"no valid {name} for {dog.age(now):.3f} s > {dog.timeout:g} s: braking"
                 self.rejections.fire(name, detail)
                 self.event(name, detail)
@@ -194,6 +206,10 @@ class ControlLoop:
         beliefs = [h for h in self.human_ids if self.dogs[f"belief.{h}"].stale]
         if beliefs:
             parts.append(f"stale belief {','.join(beliefs)}")
+        if not parts and not self.armed and self.episode_started is not False:
+            self.armed = True
+            for dog in self.dogs.values():
+                dog.fired = 0
         return "; ".join(parts)
 
     def watchdog(self, now: float) -> Command | None:
@@ -206,17 +222,13 @@ class ControlLoop:
 
     def readiness(self, now: float) -> tuple[bool, str]:
         """Ready for an episode: every input fresh (the caller adds its own conditions, such
-        as a warm model). The first time it is, the watchdogs are armed: an input that goes
-        stale after that is a watchdog firing; one that was slow to start is not."""
+        as a warm model)."""
         reason = self.stale_reason(now)
-        if not reason and not self.armed:
-            self.armed = True
-            for dog in self.dogs.values():
-                dog.fired = 0
         return (not reason, reason or "inputs fresh")
 
     def watchdog_firings(self) -> int:
-        return sum(d.fired for d in self.dogs.values())
+        """Firings since the watchdogs were armed."""
+        return sum(d.fired for d in self.dogs.values()) if self.armed else 0
 
     # -- brakes -------------------------------------------------------------------------------
     def brake(self, reason: str, now: float) -> Command:
@@ -335,6 +347,21 @@ class ControlLoop:
         out["decision_times_s"] = [round(x, 5) for x in self.decision_times]
         out["trials"] = list(self.trials)
         return out
+
+    def diagnostics(self, now: float) -> tuple[str, str, dict]:
+        """(level 'ok' | 'warn', message, key-value counters) for /diagnostics."""
+        rej = self.rejections
+        stale = [n for n, d in self.dogs.items() if d.is_stale(now)]
+        values = dict(self.counters)
+        values.update(rej.values())
+        values["have_scene"] = self.have_scene
+        for n, d in self.dogs.items():
+            values[f"age.{n}"] = f"{d.age(now):.3f}" if math.isfinite(d.age(now)) else "never"
+            values[f"max_gap.{n}"] = f"{d.max_gap:.3f}"
+        level = "warn" if rej.rejected_total or stale else "ok"
+        message = (f"stale: {', '.join(stale)}" if stale else
+                   f"{rej.rejected_total} inputs rejected" if rej.rejected_total else "ok")
+        return level, message, values
 
     def _remaining_mask(self) -> np.ndarray:
         return np.array([g in self.remaining for g in self.goal_ids])

@@ -20,13 +20,14 @@ import sys
 import threading
 from pathlib import Path
 
-from hrc_planner.config import PARAMS, PlannerConfig, config_path, defaults
+from hrc_planner.config import PARAMS, PlannerConfig, defaults, help_text
 
 NODE = "planner"
 PACKAGE = "hrc_planner"
 TOPICS = """topics:
   subscribes /joint_states (sensor_msgs/JointState), /<human>/hand (geometry_msgs/PointStamped),
              /<human>/goal_belief (hrc_msgs/GoalBelief), /scene (hrc_msgs/Scene, transient local),
+             /task_status (hrc_msgs/TaskStatus: whether the episode runs, for the watchdogs),
              /<human>/true_goal (hrc_msgs/HumanGoal, oracle only)
   publishes  /arm_controller/joint_trajectory (trajectory_msgs/JointTrajectory),
              /planner/status (hrc_msgs/PlannerStatus), /diagnostics (diagnostic_msgs/DiagnosticArray),
@@ -34,21 +35,11 @@ TOPICS = """topics:
              /hrc/ready (hrc_msgs/NodeReady, transient local)"""
 
 
-def print_help() -> None:
-    d = defaults()
-    print(f"usage: ros2 run {PACKAGE} {NODE} [--ros-args -p NAME:=VALUE ... | --params-file FILE]\n")
-    print(__doc__.split("\n\n", 1)[1].strip() + "\n")
-    print(TOPICS + "\n")
-    print(f"parameters (defaults from {config_path()}):")
-    for name, (typ, desc) in PARAMS.items():
-        print(f"  {name} ({typ.__name__}, default {d[name]!r})\n      {desc}")
-
-
 def make_node():
     from builtin_interfaces.msg import Duration
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from geometry_msgs.msg import PointStamped
-    from hrc_msgs.msg import GoalBelief, HumanGoal, PlannerStatus, SafetyEvent, Scene
+    from hrc_msgs.msg import GoalBelief, HumanGoal, PlannerStatus, SafetyEvent, Scene, TaskStatus
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -73,10 +64,9 @@ def make_node():
     class PlannerNode(Node):
         def __init__(self):
             super().__init__(NODE)
-            values = {}
-            for name, (typ, desc) in PARAMS.items():
-                d = defaults()[name]
-                self.declare_parameter(name, d, ParameterDescriptor(description=desc, dynamic_typing=True))
+            values, shipped = {}, defaults()
+            for name, (_, desc) in PARAMS.items():
+                self.declare_parameter(name, shipped[name], ParameterDescriptor(description=desc, dynamic_typing=True))
                 values[name] = self.get_parameter(name).value
             try:
                 cfg = self.cfg = PlannerConfig(values)
@@ -103,6 +93,8 @@ def make_node():
             self.pub_events = self.create_publisher(SafetyEvent, "/safety/events", qos(100))
             self.create_subscription(JointState, "/joint_states", self.on_joints, qos(10))
             self.create_subscription(Scene, "/scene", self.on_scene, qos(1, latched=True))
+            self.create_subscription(TaskStatus, "/task_status", lambda m: self.call(
+                self.loop.on_task_status, m.started), qos(1, latched=True))
             for h in self.loop.human_ids:
                 self.create_subscription(PointStamped, f"/{h}/hand", lambda m, h=h: self.on_hand(h, m), qos(10))
                 self.create_subscription(GoalBelief, f"/{h}/goal_belief",
@@ -202,37 +194,24 @@ def make_node():
             st = PlannerStatus(algorithm=self.cfg.algorithm, action=cmd.action, reason=cmd.reason,
                                target_id=self.loop.goal_ids[cmd.target] if cmd.target >= 0 else "",
                                target_node=-1, planning_time_s=float(cmd.planning_time_s))
-            st.header.stamp = self.get_clock().now().to_msg()
-            st.header.frame_id = "world"
-            s = cmd.stats
-            st.trials, st.scenarios = int(s.get("trials", 0)), int(s.get("scenarios", 0))
-            st.tree_nodes, st.tree_depth = int(s.get("tree_nodes", 0)), int(s.get("tree_depth", 0))
-            st.root_lower, st.root_upper = float(s.get("root_lower", 0.0)), float(s.get("root_upper", 0.0))
+            st.header.stamp, st.header.frame_id = self.get_clock().now().to_msg(), "world"
+            for key, typ in (("trials", int), ("scenarios", int), ("tree_nodes", int),
+                             ("tree_depth", int), ("root_lower", float), ("root_upper", float)):
+                setattr(st, key, typ(cmd.stats.get(key, 0)))
             self.pub_status.publish(st)
 
         # -- outputs ---------------------------------------------------------------------
         def safety_event(self, what, detail):
             ev = SafetyEvent(kind=int(SafetyEvent.WATCHDOG), agent_a="planner", agent_b=what,
                              distance=math.nan, detail=detail)
-            ev.header.stamp = self.get_clock().now().to_msg()
-            ev.header.frame_id = "world"
+            ev.header.stamp, ev.header.frame_id = self.get_clock().now().to_msg(), "world"
             self.pub_events.publish(ev)
 
         def publish_diagnostics(self):
             with self.lock:
-                loop, now = self.loop, self.now()
-                rej = loop.rejections
-                stale = [n for n, d in loop.dogs.items() if d.is_stale(now)]
-                values = dict(loop.counters)
-                values.update(rej.values())
-                values["have_scene"] = loop.have_scene
-                for n, d in loop.dogs.items():
-                    values[f"age.{n}"] = f"{d.age(now):.3f}" if math.isfinite(d.age(now)) else "never"
-                    values[f"max_gap.{n}"] = f"{d.max_gap:.3f}"
-            st = DiagnosticStatus(name="hrc_planner/planner", hardware_id="ur5e")
-            st.level = DiagnosticStatus.WARN if rej.rejected_total or stale else DiagnosticStatus.OK
-            st.message = (f"stale: {', '.join(stale)}" if stale else
-                          f"{rej.rejected_total} inputs rejected" if rej.rejected_total else "ok")
+                level, message, values = self.loop.diagnostics(self.now())
+            st = DiagnosticStatus(name="hrc_planner/planner", hardware_id="ur5e", message=message,
+                                  level=DiagnosticStatus.WARN if level == "warn" else DiagnosticStatus.OK)
             st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
             arr = DiagnosticArray(status=[st])
             arr.header.stamp = self.get_clock().now().to_msg()
@@ -255,7 +234,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv if argv is None else argv)
     head = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
     if any(a in ("-h", "--help") for a in head[1:]):
-        print_help()
+        print(help_text(__doc__.split("\n\n", 1)[1], TOPICS))
         return 0
     from hrc_common.node_runner import run_node
     return run_node(make_node, argv, name=NODE)

@@ -98,7 +98,7 @@ def test_a_step_while_the_last_search_runs_is_an_overrun(stack):
 def test_a_stale_hand_brakes_once_along_the_motion_and_fires_its_watchdog(stack):
     f = Feed(stack)
     f.all()
-    assert f.loop.readiness(f.t) == (True, "inputs fresh") and f.loop.armed
+    assert f.loop.readiness(f.t) == (True, "inputs fresh") and f.loop.armed   # no world: at once
     f.qdot = np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
     t0 = f.t
     for _ in range(10):                      # joint states keep coming, the hand does not
@@ -167,13 +167,24 @@ def test_a_decision_returned_after_an_input_went_stale_is_replaced_by_a_brake(st
 
 def test_watchdogs_fire_only_once_armed(stack):
     f = Feed(stack)
-    f.all()                                  # every input once, never checked together ...
+    f.joints()
+    f.hand_and_belief()                      # every input but the scene ...
     f.advance(0.5)
     f.joints()
     f.loop.watchdog(f.t)
     assert f.events == [] and f.loop.watchdog_firings() == 0   # ... a slow start, not a fault
+    f.scene()
     f.hand_and_belief()
-    assert f.loop.readiness(f.t)[0]
+    f.loop.on_task_status(False)             # a world that holds its episode clock
+    assert f.loop.readiness(f.t)[0] and not f.loop.armed
+    f.advance(0.5)                           # a stall while the graph starts up
+    f.joints()
+    f.loop.watchdog(f.t)
+    assert f.events == [] and f.loop.watchdog_firings() == 0
+    f.loop.on_task_status(True)              # the episode runs: the next fresh moment arms
+    f.hand_and_belief()
+    f.loop.watchdog(f.t)
+    assert f.loop.armed
     f.advance(0.5)
     f.joints()
     f.loop.watchdog(f.t)
