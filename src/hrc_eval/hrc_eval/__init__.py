@@ -1,2 +1,2 @@
-"""hrc_eval: measuring runs of the hrc stack (headless experiment runner; recording, replay and
-offline evaluation of bags arrive with issue 8)."""
+"""hrc_eval: measuring runs of the hrc stack: the headless experiment runner, and recording,
+replay and offline evaluation of bags."""

@@ -24,7 +24,7 @@ from hrc_planner.pomdp.decision_rules import HELP as DECISION_RULES
 from hrc_planner.pomdp.decision_rules import rule_type
 
 from hrc_eval.episode import ALGORITHMS_HEADLESS as ALGORITHMS  # noqa: E402
-# Hostile humans (issue 9), each a preset of EpisodeConfig fields; explicit options win.
+# Hostile humans, each a preset of EpisodeConfig fields; explicit options win.
 HUMANS = {
     "nominal": {},
     # goal switches mid-reach: each reach (also a switched one) switches with p = 0.5

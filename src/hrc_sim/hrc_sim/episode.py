@@ -1,8 +1,8 @@
 """One episode of world + humans stepped in one process: no DDS, no real-time waits.
 
-This is the loop the world and human nodes run over DDS, in its simplest headless form; the
-experiment runner (issue 7) adds the belief and the planner between `crowd.step` and
-`world.step`. It also records the trace that `render_episode` turns into pictures.
+This is the loop the world and human nodes run over DDS, in its simplest headless form (the
+human stepped at the world's step); the experiment runner (hrc_eval.episode) runs the full
+graph's loop. It also records the trace that `render_episode` turns into pictures.
 """
 from __future__ import annotations
 

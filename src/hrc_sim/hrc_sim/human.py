@@ -5,7 +5,7 @@ it. The hand moves in a straight line toward a randomly chosen remaining can at 
 perturbed by Gaussian noise, lingers to grasp once within the grasp distance, carries the can
 to its drop-off point, pauses, and picks the next can. It never looks at the robot. When its
 target disappears before it arrives (the robot took it) it picks another. An erratic mode
-switches goals mid-reach with a given probability per reach (robustness tests of issue 9).
+switches goals mid-reach with a given probability per reach (for robustness tests).
 A second reach model, different from the planner's straight line at constant speed
 (`motion="minjerk"`): each reach is a minimum-jerk motion (bell-shaped speed profile, peak
 1.875 times the mean `speed`) along a curve bowed sideways by `curvature` times the reach

@@ -1,7 +1,7 @@
 """The simulated world: table, cans, UR5e and one sphere per human hand, in pybullet DIRECT.
 
 Pure Python, no rclpy: the world node calls it on a timer and the headless experiment
-runner (issue 7) steps it in a loop with the human, belief and planner cores, with no DDS
+runner steps it in a loop with the human, belief and planner cores, with no DDS
 and no real-time waits. The robot and the scene come from hrc_prm (one source of truth):
 the URDF, joint limits, forward kinematics and the batched arm-to-sphere distance.
 
