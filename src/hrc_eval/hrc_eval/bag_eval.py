@@ -114,8 +114,11 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
     # --- planner ---------------------------------------------------------------------------
     planner = dec.get("/planner/status", [])
     algorithm = planner[0][1].algorithm if planner else "unknown"
-    decision_times = [float(m.planning_time_s) for _, m in planner]
-    brakes = sum(1 for _, m in planner if m.action == "brake")
+    # A decision has a planning time; the control loop's own brakes (stale input, the model
+    # still warming up, the graph not ready) have none and are not decisions.
+    decided = [m for _, m in planner if m.planning_time_s > 0]
+    decision_times = [float(m.planning_time_s) for m in decided]
+    brakes = sum(1 for m in decided if m.action == "brake")
     conflicts = 0
     p_times = np.array([t for t, _ in planner], dtype=np.int64)
     prev_taken = 0
