@@ -103,7 +103,9 @@ def main(argv=None) -> int:
     seeds = parse_seeds(args.seeds)
     algs = [a for a in args.algorithms.split(",") if a]
     runs_dir = Path(args.runs or f"/tmp/hrc-bench-live-{os.getpid()}")
+    from hrc_common.provenance import provenance
     doc = {"scenario": args.scenario, "seeds": seeds, "record": not args.no_record,
+           "provenance": provenance(["scripts/bench_live.py", *(sys.argv[1:] if argv is None else argv)]),
            "loadavg_start": os.getloadavg(), "algorithms": {}}
     for alg in algs:
         live = []

@@ -172,7 +172,7 @@ say "scenario '$SCENARIO', seed $SEED, ROS_DOMAIN_ID=$DOMAIN (localhost), timeou
 BAG="$OUT/bag"
 if [ "$RECORD" = 1 ]; then  # first, so it sees every node's first messages; stopped last
   rm -rf "$BAG" "$OUT/eval"
-  setsid "$(exe hrc_eval record)" --ros-args -p "output:=$BAG" > "$LOGS/record.log" 2>&1 < /dev/null &
+  setsid "$(exe hrc_bag record)" --ros-args -p "output:=$BAG" > "$LOGS/record.log" 2>&1 < /dev/null &
   REC_PID=$!
   say "started record (pid $REC_PID, log $LOGS/record.log, bag $BAG)"
   for _ in $(seq 1 100); do grep -q "recording to" "$LOGS/record.log" 2>/dev/null && break; sleep 0.1; done

@@ -24,7 +24,7 @@ def node_argv(g, name, tmp_path):
         return [g.exe("hrc_planner", "planner"), "--ros-args", "-p", "scenario:=default",
                 "-p", f"summary_path:={tmp_path / 'planner.json'}"]
     if name == "record":
-        return [g.exe("hrc_eval", "record"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}"]
+        return [g.exe("hrc_bag", "record"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}"]
     raise ValueError(name)
 
 
@@ -88,7 +88,7 @@ def test_the_player_stops_cleanly_mid_replay(ros_graph, tmp_path, sig):
     for p in (world, rec):
         p.signal_group(signal.SIGINT)
         assert g.wait_until(lambda: not p.alive(), 15)
-    play = g.start("play", [g.exe("hrc_eval", "play"), str(tmp_path / "bag"), "--ros-args",
+    play = g.start("play", [g.exe("hrc_bag", "play"), str(tmp_path / "bag"), "--ros-args",
                             "-p", "loop:=true"])
     assert g.wait_until(lambda: g.node.count_publishers("/joint_states") >= 1, 30)
     time.sleep(1.0)

@@ -71,7 +71,7 @@ def latched_scene() -> Scene:
 
 
 def start_recorder(g: RosGraph, out: Path, topics, flush=0.2, name="record"):
-    return g.start(name, [g.exe("hrc_eval", "record"), "--ros-args",
+    return g.start(name, [g.exe("hrc_bag", "record"), "--ros-args",
                           "-p", f"output:={out}", "-p", f"topics:={','.join(topics)}",
                           "-p", f"flush_period_s:={flush}", "-p", "discovery_period_s:=0.2"])
 
@@ -179,7 +179,7 @@ def test_record_every_type_exactly_and_read_back(ros_graph: RosGraph, tmp_path):
 
 
 def test_killed_recorder_leaves_a_truncated_readable_bag(ros_graph: RosGraph, tmp_path):
-    from hrc_eval.bag import BagReader
+    from hrc_bag.bag import BagReader
 
     g = ros_graph
     pub = g.publisher("/joint_states", JointState, reliable(50))
@@ -204,8 +204,9 @@ def test_killed_recorder_leaves_a_truncated_readable_bag(ros_graph: RosGraph, tm
 def test_every_executable_has_help():
     import subprocess
     from harness import INSTALL
-    for exe in ("record", "play", "evaluate", "replay_components"):
-        out = subprocess.run([str(INSTALL / "hrc_eval" / "lib" / "hrc_eval" / exe), "--help"],
+    for pkg, exe in (("hrc_bag", "record"), ("hrc_bag", "play"), ("hrc_eval", "evaluate"),
+                     ("hrc_eval", "replay_components")):
+        out = subprocess.run([str(INSTALL / pkg / "lib" / pkg / exe), "--help"],
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 0 and "usage" in out.stdout.lower(), (exe, out.stderr)
 
@@ -213,7 +214,7 @@ def test_every_executable_has_help():
 def test_sigterm_while_messages_flow_leaves_a_complete_file(ros_graph: RosGraph, tmp_path):
     import threading
 
-    from hrc_eval.bag import BagReader
+    from hrc_bag.bag import BagReader
 
     g = ros_graph
     pub = g.publisher("/joint_states", JointState, reliable(50))

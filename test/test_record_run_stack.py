@@ -10,7 +10,7 @@ from harness import REPO_ROOT
 
 
 def test_run_stack_records_and_evaluates_the_run(tmp_path):
-    from hrc_eval.bag import BagReader
+    from hrc_bag.bag import BagReader
 
     out = tmp_path / "run"
     env = dict(os.environ)

@@ -24,7 +24,7 @@ def keep_all():
 
 
 def write_bag(path, seconds: float):
-    from hrc_eval.bag import BagWriter
+    from hrc_bag.bag import BagWriter
 
     n = int(seconds * RATE_HZ)
     with BagWriter(path) as w:
@@ -42,7 +42,7 @@ def write_bag(path, seconds: float):
 
 
 def play(g: RosGraph, bag, *params, name="play"):
-    argv = [g.exe("hrc_eval", "play"), str(bag), "--ros-args", "-p", "wait_for_subscribers:=1"]
+    argv = [g.exe("hrc_bag", "play"), str(bag), "--ros-args", "-p", "wait_for_subscribers:=1"]
     for p in params:
         argv += ["-p", p]
     return g.start(name, argv)
@@ -88,7 +88,7 @@ def test_replay_filter_remap_offset_rate_and_clock(ros_graph: RosGraph, tmp_path
 
 def test_play_missing_bag_is_a_clear_error(ros_graph: RosGraph, tmp_path):
     g = ros_graph
-    proc = g.start("play", [g.exe("hrc_eval", "play"), str(tmp_path / "nope")])
+    proc = g.start("play", [g.exe("hrc_bag", "play"), str(tmp_path / "nope")])
     proc.popen.wait(timeout=20)
     assert proc.popen.returncode == 2
     assert "does not exist" in proc.output()

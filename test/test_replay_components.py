@@ -17,7 +17,7 @@ EXE = INSTALL / "hrc_eval" / "lib" / "hrc_eval" / "replay_components"
 
 
 def test_replayed_belief_tracker_outputs_are_recorded_and_compared(tmp_path):
-    from hrc_eval.bag import BagReader
+    from hrc_bag.bag import BagReader
 
     bag = tmp_path / "run"
     write_synthetic_bag(bag)

@@ -2,7 +2,6 @@
 nothing changed."""
 import os
 import subprocess
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,14 +33,19 @@ def test_unknown_option_is_refused():
     assert res.returncode == 2 and "--frobnicate" in res.stderr
 
 
-def test_second_run_is_a_fast_no_op():
-    """After one run (a no-op under test.sh, which ran setup.sh first), a second one only checks stamps."""
+def test_second_run_is_a_no_op():
+    """After one run (a no-op under test.sh, which ran setup.sh first), a second one only
+    checks stamps: it installs, builds and compiles nothing and rewrites no stamp."""
     first = run_setup()
     assert first.returncode == 0, first.stderr
-    t0 = time.monotonic()
+    venv = Path(os.environ.get("HRC_VENV", ROOT / ".venv"))
+    stamps = [venv / ".hrc-requirements.sha256", ROOT / "install" / ".hrc-build.sha256",
+              ROOT / "install" / ".hrc-kernels.sha256"]
+    before = [p.stat().st_mtime_ns for p in stamps]
     res = run_setup()
-    elapsed = time.monotonic() - t0
     assert res.returncode == 0, res.stderr
     assert "requirements up to date" in res.stdout
     assert "build up to date" in res.stdout
-    assert elapsed < 30.0
+    for word in ("installing", "colcon build", "compiling"):
+        assert word not in res.stdout, res.stdout
+    assert [p.stat().st_mtime_ns for p in stamps] == before

@@ -22,7 +22,7 @@ setup(
     entry_points={
         "console_scripts": [
             "belief_tracker = hrc_belief.belief_node:main",
-            "evaluate_belief = hrc_belief.evaluate:main",
+            "evaluate_belief = hrc_belief.evaluate_belief:main",
             "calibrate_belief = hrc_belief.calibrate:main",
         ],
     },

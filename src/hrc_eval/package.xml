@@ -3,7 +3,7 @@
 <package format="3">
   <name>hrc_eval</name>
   <version>0.1.0</version>
-  <description>Measuring hrc runs: the headless experiment runner (world, human, belief and planner cores without DDS), the MCAP recorder and player nodes (rosbag2-compatible bags), offline evaluation of bags and component replay.</description>
+  <description>Measuring hrc runs: the headless experiment runner (the live graph's loop without DDS), offline evaluation of bags (hrc_bag) and component replay.</description>
   <maintainer email="hrc@example.org">hrc developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,7 @@
   <exec_depend>hrc_planner</exec_depend>
   <exec_depend>hrc_msgs</exec_depend>
   <exec_depend>hrc_common</exec_depend>
+  <exec_depend>hrc_bag</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -14,14 +14,12 @@ setup(
     zip_safe=True,
     maintainer="hrc developers",
     maintainer_email="hrc@example.org",
-    description="Measuring hrc runs: experiment runner, MCAP recorder and player, offline evaluation.",
+    description="Measuring hrc runs: the headless experiment runner, offline evaluation of bags, component replay.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "run_experiments = hrc_eval.experiments:main",
-            "record = hrc_eval.record_node:main",
             "evaluate = hrc_eval.evaluate:main",
-            "play = hrc_eval.play_node:main",
             "replay_components = hrc_eval.replay_components:main",
         ],
     },

@@ -9,7 +9,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'README.md']),
-        ('share/' + package_name + '/config', ['config/planner.yaml']),
+        ('share/' + package_name + '/config', ['config/planner.yaml', 'config/planner.spec.yaml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -19,7 +19,6 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'bench_despot = hrc_planner.bench_despot:main',
             'planner = hrc_planner.planner_node:main',
         ],
     },

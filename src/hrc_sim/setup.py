@@ -24,7 +24,6 @@ setup(
             "world = hrc_sim.world_node:main",
             "human = hrc_sim.human_node:main",
             "render_episode = hrc_sim.render:main",
-            "bench_sim = hrc_sim.bench:main",
         ],
     },
 )

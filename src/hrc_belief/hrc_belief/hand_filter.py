@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from hrc_common.checks import stamp_reason, workspace_box  # noqa: F401 (the tracker's box)
+
 DROP_REASONS = ("non_finite", "wrong_frame", "stale_stamp", "future_stamp", "out_of_order",
                 "outside_workspace")
 
@@ -41,12 +43,9 @@ class HandFilter:
             return "non_finite"
         if frame_id not in ("", self.frame_id):
             return "wrong_frame"
-        if now - stamp > self.max_age_s:
-            return "stale_stamp"
-        if stamp - now > self.max_future_s:
-            return "future_stamp"
-        if self.last_stamp is not None and stamp <= self.last_stamp:
-            return "out_of_order"
+        reason = stamp_reason(stamp, now, self.max_age_s, self.max_future_s, self.last_stamp)
+        if reason is not None:
+            return reason
         if any(abs(float(c)) > self.abs_limit for c in p):
             return "outside_workspace"
         if self.box_lo is not None and not all(
@@ -57,12 +56,3 @@ class HandFilter:
     @property
     def dropped_total(self) -> int:
         return sum(self.dropped.values())
-
-
-def workspace_box(table_center, table_size, margin: float, height: float) -> tuple:
-    """The table's box grown by `margin` on every side, from the floor-side margin up to
-    `height` above the table top: where a hand at the table can plausibly be."""
-    lo = tuple(float(c) - float(s) / 2 - margin for c, s in zip(table_center, table_size))
-    hi = [float(c) + float(s) / 2 + margin for c, s in zip(table_center, table_size)]
-    hi[2] = float(table_center[2]) + float(table_size[2]) / 2 + height
-    return lo, tuple(hi)

@@ -9,51 +9,14 @@ from __future__ import annotations
 
 import math
 import re
-import time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Sequence
+
+from hrc_common.counters import Rejections  # noqa: F401 (the tracker's counters)
 
 HUMAN_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
 MAX_HUMANS = 16
 ABS_LIMIT_M = 100.0      # hand points and cans beyond this from the origin are garbage
-
-
-class Rejections:
-    """Counters of rejected inputs and watchdog firings, one throttled log line per key
-    (the same class as hrc_planner.inputs.Rejections; hrc_belief depends on hrc_msgs only)."""
-
-    def __init__(self, log: Callable[[str], object], period: float = 2.0,
-                 clock: Callable[[], float] = time.monotonic):
-        self.log = log
-        self.period = float(period)
-        self.clock = clock
-        self.counts: dict[str, int] = {}
-        self._last_log: dict[str, float] = {}
-
-    def _count(self, key: str, message: str, n: int = 1) -> None:
-        total = self.counts.get(key, 0) + n
-        self.counts[key] = total
-        now = self.clock()
-        if now - self._last_log.get(key, -math.inf) >= self.period:
-            self._last_log[key] = now
-            self.log(f"{message} [{key}: {total} so far]")
-
-    def reject(self, source: str, reason: str, detail: str) -> None:
-        self._count(f"rejected.{source}.{reason}", f"rejected {source}: {detail}")
-
-    def fire(self, watchdog: str, detail: str) -> None:
-        self._count(f"watchdog.{watchdog}", f"watchdog {watchdog}: {detail}")
-
-    @property
-    def rejected_total(self) -> int:
-        return sum(v for k, v in self.counts.items() if k.startswith("rejected."))
-
-    def values(self) -> dict:
-        out = {"rejected_total": self.rejected_total,
-               "watchdog_total": sum(v for k, v in self.counts.items()
-                                     if k.startswith("watchdog."))}
-        out.update(sorted(self.counts.items()))
-        return out
 
 
 @dataclass

@@ -81,7 +81,7 @@ def test_shipped_beta_is_near_the_maximum_likelihood_optimum():
 
 
 def test_evaluate_meets_the_targets_and_prints_json(capsys):
-    from hrc_belief.evaluate import main
+    from hrc_belief.evaluate_belief import main
     assert main(["--scenario", "default", "--reaches", "150", "--seed", "0"]) == 0
     out = capsys.readouterr().out.strip().splitlines()
     res = json.loads(out[-1])
@@ -94,14 +94,14 @@ def test_evaluate_meets_the_targets_and_prints_json(capsys):
 
 
 def test_evaluation_is_deterministic_for_a_seed():
-    from hrc_belief.evaluate import evaluate
+    from hrc_belief.evaluate_belief import evaluate
     a = evaluate("default", 30, 7)
     b = evaluate("default", 30, 7)
     assert a["methods"] == b["methods"]
 
 
 def test_a_robot_taking_cans_makes_the_hand_retarget_and_the_tracker_follows():
-    from hrc_belief.evaluate import evaluate
+    from hrc_belief.evaluate_belief import evaluate
     from hrc_belief.sources import real_core_available
     if not real_core_available():
         pytest.skip("needs hrc_sim's human core (it retargets; reach_model does not)")

@@ -97,3 +97,16 @@ def run_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None, *,
             ex.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
     return code
+
+
+def node_main(make_node: Callable[[], Any], argv: Sequence[str] | None, *, name: str,
+              help_text: Callable[[], str]) -> int:
+    """A node's `main`: `--help` (before any --ros-args) prints `help_text()` without starting
+    ROS; otherwise `run_node`."""
+    from hrc_common.params import help_requested
+
+    argv = list(sys.argv if argv is None else argv)
+    if help_requested(argv):
+        print(help_text())
+        return 0
+    return run_node(make_node, argv, name=name)

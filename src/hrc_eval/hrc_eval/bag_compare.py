@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hrc_eval.bag import BagReader
+from hrc_bag.bag import BagReader
 from hrc_eval.bag_eval import belief_quality
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hrc_eval.bag import BagReader
+from hrc_bag.bag import BagReader
 
 REACH = 0               # hrc_msgs/HumanGoal.REACH
 CONTACT, SEPARATION_VIOLATION = 0, 1

@@ -18,12 +18,16 @@ from pathlib import Path
 
 import numpy as np
 
+from hrc_eval.episode import ALGORITHMS_HEADLESS as ALGORITHMS
 from hrc_eval.episode import EpisodeConfig, run_episode
+from hrc_common.provenance import provenance
 from hrc_eval.paired import format_paired, paired_differences
-from hrc_planner.pomdp.decision_rules import HELP as DECISION_RULES
-from hrc_planner.pomdp.decision_rules import rule_type
+from hrc_planner.config import PARAMS as PLANNER_PARAMS
+from hrc_planner.pomdp.decision_rules import DecisionRules
 
-from hrc_eval.episode import ALGORITHMS_HEADLESS as ALGORITHMS  # noqa: E402
+# DESPOT's decision rules: the runner's --[no-]<rule> flags, described by the planner's spec
+DECISION_RULES = {f.name: PLANNER_PARAMS[f.name].description for f in fields(DecisionRules)}
+
 # Hostile humans, each a preset of EpisodeConfig fields; explicit options win.
 HUMANS = {
     "nominal": {},
@@ -220,10 +224,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="D_hum of the planner's model, m (default: the scenario's)")
     for name, text in DECISION_RULES.items():   # DESPOT's decision rules: --x/--no-x, --x V
         flag = "--" + name.replace("_", "-")
-        if rule_type(name) is bool:
+        typ = PLANNER_PARAMS[name].type
+        if typ is bool:
             ap.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=text)
         else:
-            ap.add_argument(flag, type=rule_type(name), default=None, help=text)
+            ap.add_argument(flag, type=typ, default=None, help=text)
     ap.add_argument("--planner-param", "-P", action="append", default=[], metavar="NAME=VALUE",
                     help="any other parameter of config/planner.yaml, e.g. -P lookahead_steps=4")
     ap.add_argument("--decision-delay", type=float, default=None,
@@ -323,10 +328,14 @@ def main(argv=None) -> int:
            "planner_config": {k: v for k, v in base.planner_config().as_dict().items()
                               if k not in ("algorithm", "seed")},
            "seeds": seeds,
+           "provenance": provenance(["run_experiments", *(sys.argv[1:] if argv is None else argv)]),
            "wall_time_s": time.perf_counter() - t0, "algorithms": agg, "paired": paired,
            "episodes": results}
     doc.update(agg)  # per-algorithm keys at the top level too
     (out / "results.json").write_text(json.dumps(doc, indent=1))
+    # the same without the episodes: small enough to keep beside a README (scripts/results_table.py)
+    summary = {k: v for k, v in doc.items() if k not in ("episodes",) and k not in agg}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     if paired:
         table += "\n\n" + format_paired(paired)
     (out / "table.md").write_text(table + "\n")

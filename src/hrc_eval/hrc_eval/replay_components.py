@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from hrc_eval.bag import BagReader
+    from hrc_bag.bag import BagReader
     from hrc_eval.bag_compare import compare_bags, comparison_markdown
 
     bag = Path(args.bag)
@@ -122,7 +122,7 @@ def main(argv=None) -> int:
     procs: list[Proc] = []
     expect = []
     try:
-        procs.append(Proc("record", [exe("hrc_eval", "record"), "--ros-args", "-p", f"output:={replay_bag}",
+        procs.append(Proc("record", [exe("hrc_bag", "record"), "--ros-args", "-p", f"output:={replay_bag}",
                                      "-p", "regex:=^/replay/", "-p", "overwrite:=true",
                                      "-p", "flush_period_s:=0.5", "-p", "discovery_period_s:=0.2"], env, logs))
         sim = ["-p", "use_sim_time:=true"]
@@ -158,7 +158,7 @@ def main(argv=None) -> int:
         play_topics = list(needed)
         if not args.no_planner and planner_belief == "recorded":
             play_topics += [f"/{h}/goal_belief" for h in humans if f"/{h}/goal_belief" in reader.topics]
-        player = Proc("play", [exe("hrc_eval", "play"), str(bag), "--ros-args",
+        player = Proc("play", [exe("hrc_bag", "play"), str(bag), "--ros-args",
                                "-p", f"topics:={','.join(play_topics)}", "-p", "clock_hz:=100.0",
                                "-p", f"rate:={args.rate}", "-p", "wait_for_subscribers:=1",
                                "-p", "wait_timeout_s:=20.0"], env, logs)

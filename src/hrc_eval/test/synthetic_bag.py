@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hrc_eval.bag import BagWriter, QosInfo, TypeRegistry
+from hrc_bag.bag import BagWriter, QosInfo, TypeRegistry
 
 T0 = 1_700_000_000_000_000_000
 NEAR_OFFSET = np.array([0.0, 0.0, 0.1])

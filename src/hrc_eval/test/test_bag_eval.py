@@ -97,7 +97,7 @@ def test_several_bags_give_a_comparison_table(synth, tmp_path):
 
 
 def test_truncated_bag_is_flagged_and_its_readable_part_evaluated(tmp_path):
-    from hrc_eval.bag import BagReader
+    from hrc_bag.bag import BagReader
     from hrc_eval.bag_eval import evaluate_bag
 
     path = tmp_path / "cut"
@@ -134,7 +134,7 @@ def test_missing_bag_path_is_a_usage_error(tmp_path, capsys):
 
 
 def test_gap_tracker_counts_lost_messages():
-    from hrc_eval.bag import GapTracker
+    from hrc_bag.bag import GapTracker
 
     g = GapTracker()
     for s in (1, 2, 3, 6, 7, 10):
@@ -155,7 +155,7 @@ def test_gap_tracker_counts_lost_messages():
 
 
 def test_qos_yaml_round_trip_and_subscription_choice():
-    from hrc_eval.bag import QosInfo, parse_qos_yaml, qos_yaml, subscription_qos
+    from hrc_bag.bag import QosInfo, parse_qos_yaml, qos_yaml, subscription_qos
 
     offered = [QosInfo(reliability=2, durability=2), QosInfo(reliability=1, durability=1, depth=1)]
     assert parse_qos_yaml(qos_yaml(offered)) == offered

@@ -1,140 +1,41 @@
 """The planner's one configuration and the one factory that builds a planner from it.
 
-`PARAMS` names every setting once (type, description); `config/planner.yaml` holds the
-shipped values. The planner node declares its ROS parameters from this table, and the
-headless runner and the benchmarks build their planner through `build_stack` from a
+`SPEC` (config/planner.spec.yaml) names every setting once: type, description, range or
+choices; `config/planner.yaml` holds the shipped values. The planner node declares its ROS parameters from this table, and
+the headless runner and the benchmarks build their planner through `build_stack` from a
 `PlannerConfig` made of the same file, so what is measured is what ships. No rclpy.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable, Mapping
 
-import yaml
-
-from hrc_planner.pomdp.decision_rules import HELP as RULES_HELP
-from hrc_planner.pomdp.decision_rules import DecisionRules, rule_type
+from hrc_common.params import check
+from hrc_common.params import config_path as _config_path
+from hrc_common.params import load_defaults, load_spec, spec_path
+from hrc_planner.pomdp.decision_rules import DecisionRules
 
 PACKAGE = "hrc_planner"
 NODE = "planner"
-ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
-
-# name: (type, description). Node-only settings (no effect in the headless runner) say so.
-PARAMS: dict[str, tuple[type, str]] = {
-    "scenario": (str, "scenario name or YAML path (must match the world's)"),
-    "algorithm": (str, "despot | predict_then_act | greedy | oracle (oracle reads /<human>/true_goal)"),
-    "control_period_s": (float, "control step, s"),
-    "time_budget_s": (float, "DESPOT wall-time budget per decision, s (0: none; with trials_per_step "
-                             "the first reached ends the search)"),
-    "trials_per_step": (int, "DESPOT trial budget per decision (0: none, time_budget_s alone)"),
-    "num_scenarios": (int, "DESPOT scenarios K"),
-    "search_depth": (int, "DESPOT search depth (steps)"),
-    "pruning": (float, "DESPOT pruning constant lambda"),
-    **{name: (rule_type(name), text) for name, text in RULES_HELP.items()},   # decision rules
-    "num_particles": (int, "particles drawn from the goal belief each step"),
-    "discount": (float, "discount factor gamma"),
-    "r_goal": (float, "R_goal: reward for taking a can"),
-    "r_obs": (float, "R_obs: penalty within D_obs of the table or a can"),
-    "r_hum": (float, "R_hum: penalty for a moving arm within D_hum of a hand"),
-    "r_sb": (float, "R_SB: penalty of the sudden brake"),
-    "r_t": (float, "R_t: penalty per step"),
-    "d_hum": (float, "D_hum, m (<= 0: the scenario's)"),
-    "d_far": (float, "D_far, m, reactive stop distance of the rollout policy (<= 0: the scenario's)"),
-    "model_human_speed": (float, "hand speed in the planner's model of the human, m/s"),
-    "model_human_noise": (float, "hand noise in the planner's model of the human, m/sqrt(s)"),
-    "lookahead_steps": (int, "control steps of motion per commanded trajectory"),
-    "hand_timeout_s": (float, "brake when no valid hand point arrived for this long, s (0: off)"),
-    "joint_timeout_s": (float, "brake when no valid joint state arrived for this long, s"),
-    "belief_timeout_s": (float, "brake when no valid goal belief arrived for this long, s (0: off)"),
-    "watchdog_period_s": (float, "node: period of the input-age watchdog between control steps, s"),
-    "watchdog_stop": (str, "brake on stale input: fastest (all joints together at 0.75 of their "
-                           "acceleration limits, along the current motion) | path (the planner's "
-                           "stopping path)"),
-    "max_stamp_age_s": (float, "inputs stamped longer ago than this are dropped, s"),
-    "max_stamp_future_s": (float, "inputs stamped further ahead than this are dropped, s"),
-    "workspace_margin_m": (float, "hand points beyond the table grown by this are dropped, m"),
-    "workspace_height_m": (float, "... or higher than this above the table top, m"),
-    "log_throttle_s": (float, "s between repeated log lines of one kind"),
-    "n_prm": (int, "roadmap size N_PRM"),
-    "k": (int, "roadmap neighbours k"),
-    "roadmap_seed": (int, "roadmap sampling seed"),
-    "cache_dir": (str, "roadmap cache folder ('' : $HRC_CACHE_DIR or ~/.cache/hrc)"),
-    "seed": (int, "planner random seed"),
-    "command": (bool, "node: publish trajectories (false: plan and report only)"),
-    "decision_worker": (str, "node: where the search runs: process (a worker process of its own, "
-                             "so the node's I/O cannot take its CPU time) | thread (a thread of the "
-                             "node's process)"),
-    "executor": (str, "node: rclpy executor: events (EventsExecutor) | single (SingleThreadedExecutor)"),
-    "summary_path": (str, "node: write counters and decision-time percentiles here as JSON on exit "
-                          "('' : off)"),
-}
-CHOICES = {"algorithm": ALGORITHMS, "watchdog_stop": ("fastest", "path"),
-           "decision_worker": ("process", "thread"), "executor": ("events", "single")}
+SPEC = load_spec(spec_path(PACKAGE, NODE, __file__))   # config/planner.spec.yaml
+PARAMS = {p.name: p for p in SPEC}
+ALGORITHMS = PARAMS["algorithm"].choices
 
 
-def config_path() -> Path:
+def config_path():
     """config/planner.yaml: the installed share directory first, then the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        p = Path(get_package_share_directory(PACKAGE)) / "config" / f"{NODE}.yaml"
-        if p.exists():
-            return p
-    except Exception:  # noqa: BLE001 - not installed: use the source tree
-        pass
-    return Path(__file__).resolve().parents[1] / "config" / f"{NODE}.yaml"
+    return _config_path(PACKAGE, NODE, __file__)
 
 
 def defaults() -> dict:
     """The shipped values of every parameter (config/planner.yaml)."""
-    data = yaml.safe_load(config_path().read_text()) or {}
-    params = (data.get("/**") or {}).get("ros__parameters") or {}
-    missing = [n for n in PARAMS if n not in params]
-    if missing:
-        raise RuntimeError(f"{config_path()} lacks defaults for {missing}")
-    unknown = [n for n in params if n not in PARAMS]
-    if unknown:
-        raise RuntimeError(f"{config_path()} sets unknown parameters {unknown}")
-    return {n: coerce(n, params[n]) for n in PARAMS}
-
-
-def help_text(summary: str, topics: str) -> str:
-    """The planner node's --help: usage, what it does, its topics and every parameter."""
-    d = defaults()
-    lines = [f"usage: ros2 run {PACKAGE} {NODE} [--ros-args -p NAME:=VALUE ... | --params-file FILE]",
-             "", summary.strip(), "", topics.strip(), "", f"parameters (defaults from {config_path()}):"]
-    lines += [f"  {name} ({typ.__name__}, default {d[name]!r})\n      {desc}"
-              for name, (typ, desc) in PARAMS.items()]
-    return "\n".join(lines)
+    return load_defaults(config_path(), SPEC)
 
 
 def coerce(name: str, value: Any) -> Any:
-    """`value` as parameter `name`'s type (an int for a float is fine, 1.5 for an int is not);
-    ValueError with the parameter's name otherwise."""
-    typ = PARAMS[name][0]
-    try:
-        if typ is bool:
-            if isinstance(value, str):
-                if value.lower() in ("true", "1", "yes"):
-                    return True
-                if value.lower() in ("false", "0", "no"):
-                    return False
-                raise ValueError(value)
-            if isinstance(value, (bool, int)) and value in (0, 1):
-                return bool(value)
-            raise ValueError(value)
-        if typ is int:
-            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
-                raise ValueError(value)
-            return int(value)
-        if typ is float:
-            if isinstance(value, bool):
-                raise ValueError(value)
-            return float(value)
-        return str(value)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"parameter {name}: expected {typ.__name__}, got {value!r}") from err
+    """`value` as parameter `name`'s type, in its range or choices (UsageError, a ValueError,
+    naming the parameter, otherwise)."""
+    return PARAMS[name].coerce(value)
 
 
 class PlannerConfig:
@@ -147,22 +48,10 @@ class PlannerConfig:
     __slots__ = ("_values",)
 
     def __init__(self, values: Mapping[str, Any]):
-        unknown = [k for k in values if k not in PARAMS]
-        if unknown:
-            raise ValueError(f"unknown planner parameters {unknown}")
         missing = [k for k in PARAMS if k not in values]
         if missing:
             raise ValueError(f"planner parameters missing: {missing}")
-        vals = {k: coerce(k, values[k]) for k in PARAMS}
-        for name, options in CHOICES.items():
-            if vals[name] not in options:
-                raise ValueError(f"parameter {name}={vals[name]!r}: choose one of {', '.join(options)}")
-        for name in ("control_period_s", "joint_timeout_s"):
-            if not (vals[name] > 0 and math.isfinite(vals[name])):
-                raise ValueError(f"parameter {name} must be > 0, got {vals[name]!r}")
-        for name in ("time_budget_s", "trials_per_step", "hand_timeout_s", "belief_timeout_s"):
-            if vals[name] < 0:
-                raise ValueError(f"parameter {name} must be >= 0, got {vals[name]!r}")
+        vals = check(SPEC, values)
         object.__setattr__(self, "_values", vals)
 
     @classmethod
@@ -246,7 +135,7 @@ def build_stack(cfg: PlannerConfig, *, scenario=None, robot=None, roadmap=None, 
         arrays = RoadmapArrays.from_roadmap(roadmap, robot, sc)
     rules = cfg.rules
     model = HrcModel(arrays, [h.start for h in sc.humans], [h.dropoff for h in sc.humans],
-                     model_params(cfg, sc), **rules.model_options())
+                     model_params(cfg, sc), rules=rules)
     if warm_up:
         log(f"model kernels ready in {model.warm_up():.1f} s (compiled on the first run, "
             f"then cached)")

@@ -2,81 +2,23 @@
 
 Wrong types are impossible over DDS, wrong values are not. Every check here returns the
 reason a message is unusable (a short word that becomes the counter key
-``rejected.<input>.<reason>``) or None, plus the cleaned-up values; the node only counts,
-logs (throttled) and falls back to a braking arm. The same conventions as the world and
-human nodes: `/diagnostics` carries ``rejected_total``, one ``rejected.<input>.<reason>``
-per kind and one ``watchdog.<input>`` per watchdog firing.
+``rejected.<input>.<reason>``, hrc_common.counters) or None, plus the cleaned-up values; the
+control loop only counts, logs (throttled) and falls back to a braking arm. Stamps and the
+hands' workspace follow the rules every node shares (hrc_common.checks).
 """
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
+from hrc_common.checks import stamp_reason, workspace_box  # noqa: F401 (the planner's rules)
+from hrc_common.counters import Rejections  # noqa: F401 (re-exported for the control loop)
+
 PROB_SUM_TOLERANCE = 1e-3      # |sum(p) - 1| above this: not a distribution
 CAN_POSITION_TOLERANCE = 0.05  # m: a scene's can this far from the scenario's is not that can
-
-
-class Rejections:
-    """Counters of rejected inputs and watchdog firings, one throttled log line per key.
-
-    `reject("hand", "non_finite", "...")` counts ``rejected.hand.non_finite`` and logs at
-    most once per `period` s per key (with how many were counted); `fire("belief", ...)`
-    counts ``watchdog.belief``. `values()` is what goes into the DiagnosticStatus.
-    """
-
-    def __init__(self, log: Callable[[str], object], period: float = 2.0,
-                 clock: Callable[[], float] = time.monotonic):
-        self.log = log
-        self.period = float(period)
-        self.clock = clock
-        self.counts: dict[str, int] = {}
-        self._last_log: dict[str, float] = {}
-
-    def _count(self, key: str, message: str) -> None:
-        n = self.counts.get(key, 0) + 1
-        self.counts[key] = n
-        now = self.clock()
-        if now - self._last_log.get(key, -math.inf) >= self.period:
-            self._last_log[key] = now
-            self.log(f"{message} [{key}: {n} so far]")
-
-    def reject(self, source: str, reason: str, detail: str) -> None:
-        self._count(f"rejected.{source}.{reason}", f"rejected {source}: {detail}")
-
-    def fire(self, watchdog: str, detail: str) -> None:
-        self._count(f"watchdog.{watchdog}", f"watchdog {watchdog}: {detail}")
-
-    @property
-    def rejected_total(self) -> int:
-        return sum(v for k, v in self.counts.items() if k.startswith("rejected."))
-
-    @property
-    def watchdog_total(self) -> int:
-        return sum(v for k, v in self.counts.items() if k.startswith("watchdog."))
-
-    def values(self) -> dict:
-        out = {"rejected_total": self.rejected_total, "watchdog_total": self.watchdog_total}
-        out.update(sorted(self.counts.items()))
-        return out
-
-
-def stamp_reason(stamp: float, now: float, max_age: float, max_future: float,
-                 last: float | None = None) -> str | None:
-    """Stamps: finite, not older than max_age, not further ahead than max_future, and (when
-    `last` is given) strictly after the last accepted one."""
-    if not math.isfinite(stamp):
-        return "non_finite"
-    if now - stamp > max_age:
-        return "stale_stamp"
-    if stamp - now > max_future:
-        return "future_stamp"
-    if last is not None and stamp <= last:
-        return "out_of_order"
-    return None
 
 
 @dataclass
@@ -120,16 +62,6 @@ def check_joint_state(names: Sequence[str], position: Sequence[float], velocity:
         return JointCheck("outside_limits", f"{joint_names[j]} = {q[j]:.4f} rad outside "
                                             f"[{lower[j]:.4f}, {upper[j]:.4f}]")
     return JointCheck(None, q=q, qdot=vel[idx] if vel.size else None)
-
-
-def workspace_box(table_center, table_size, margin: float, height: float) -> tuple:
-    """The table's box grown by `margin` on every side, up to `height` above the table top
-    (where a hand at the table can plausibly be); as hrc_belief's."""
-    c, s = np.asarray(table_center, float), np.asarray(table_size, float)
-    lo = c - s / 2 - margin
-    hi = c + s / 2 + margin
-    hi[2] = c[2] + s[2] / 2 + height
-    return lo, hi
 
 
 def check_hand(point: Sequence[float], frame_id: str, stamp: float, now: float,

@@ -20,7 +20,23 @@ import sys
 import threading
 from pathlib import Path
 
-from hrc_planner.config import PARAMS, PlannerConfig, defaults, help_text
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from hrc_msgs.msg import GoalBelief, HumanGoal, PlannerStatus, SafetyEvent, Scene, TaskStatus
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from hrc_common.diagnostics import key_values
+from hrc_common.node_runner import UsageError, node_main
+from hrc_common.params import declare, help_text
+from hrc_common.qos import reliable, sensor_data
+from hrc_common.ready import ReadyAnnouncer
+from hrc_planner import inputs
+from hrc_planner.config import SPEC, PlannerConfig, build_stack, config_path, defaults
+from hrc_planner.control_loop import Command, ControlLoop, PlanRequest
+from hrc_planner.decision_worker import make_decider
 
 NODE = "planner"
 PACKAGE = "hrc_planner"
@@ -35,209 +51,179 @@ TOPICS = """topics:
              /hrc/ready (hrc_msgs/NodeReady, transient local)"""
 
 
-def make_node():
-    from builtin_interfaces.msg import Duration
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from geometry_msgs.msg import PointStamped
-    from hrc_msgs.msg import GoalBelief, HumanGoal, PlannerStatus, SafetyEvent, Scene, TaskStatus
-    from rcl_interfaces.msg import ParameterDescriptor
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-    from hrc_common.node_runner import UsageError
-    from hrc_common.ready import ReadyAnnouncer
-    from hrc_planner import inputs
-    from hrc_planner.config import build_stack
-    from hrc_planner.control_loop import Command, ControlLoop, PlanRequest
-    from hrc_planner.decision_worker import make_decider
+def stamp_s(stamp):
+    return stamp.sec + 1e-9 * stamp.nanosec
 
-    def qos(depth, latched=False):
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
-    def stamp_s(stamp):
-        return stamp.sec + 1e-9 * stamp.nanosec
+class PlannerNode(Node):
+    def __init__(self):
+        super().__init__(NODE)
+        values = declare(self, SPEC, defaults())
+        try:
+            cfg = self.cfg = PlannerConfig(values)
+        except ValueError as err:
+            raise UsageError(str(err)) from err
+        log = self.get_logger()
+        log.info(f"loading scenario {cfg.scenario!r} and its roadmap")
+        # The search has a planner of its own; this one only computes stopping paths.
+        self.stack = build_stack(cfg, log=log.info, warm_up=cfg.watchdog_stop == "path")
+        self.executor_kind = cfg.executor
+        # One lock orders every call into the loop: the executor's callbacks and the
+        # decider's result thread.
+        self.lock = threading.Lock()
+        self.loop = ControlLoop(self.stack, log=log.warning, event=self.safety_event)
+        self.requests: dict = {}
+        self.warm = False
+        if cfg.decision_worker == "thread":
+            sys.setswitchinterval(0.001)   # the callbacks must not wait 5 ms behind a search
+        self.decider = make_decider(cfg, self.on_result, self.on_warm)
+        self.ready = ReadyAnnouncer(self, NODE)
+        self.pub_traj = self.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory", reliable(10))
+        self.pub_status = self.create_publisher(PlannerStatus, "/planner/status", reliable(10))
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable(10))
+        self.pub_events = self.create_publisher(SafetyEvent, "/safety/events", reliable(100))
+        self.create_subscription(JointState, "/joint_states", self.on_joints, sensor_data(10))
+        self.create_subscription(Scene, "/scene", self.on_scene, reliable(1, latched=True))
+        self.create_subscription(TaskStatus, "/task_status", lambda m: self.call(
+            self.loop.on_task_status, m.started), reliable(1, latched=True))
+        for h in self.loop.human_ids:
+            self.create_subscription(PointStamped, f"/{h}/hand", lambda m, h=h: self.on_hand(h, m), sensor_data(10))
+            self.create_subscription(GoalBelief, f"/{h}/goal_belief",
+                                     lambda m, h=h: self.on_belief(h, m), sensor_data(10))
+            if cfg.algorithm == "oracle":
+                self.create_subscription(HumanGoal, f"/{h}/true_goal",
+                                         lambda m, h=h: self.call(self.loop.on_true_goal, h, m.goal_id),
+                                         reliable(10, latched=True))
+        self.create_timer(cfg.control_period_s, self.on_tick)
+        self.create_timer(max(cfg.watchdog_period_s, 0.005), lambda: self.call(self.loop.watchdog, self.now()))
+        self.create_timer(1.0, self.publish_diagnostics)
+        log.info(f"planner: {cfg.algorithm}, {len(self.stack.roadmap.nodes)} roadmap nodes, "
+                 f"{len(self.loop.goal_ids)} cans, humans {self.loop.human_ids}, period "
+                 f"{cfg.control_period_s} s, search in a {cfg.decision_worker}; warming up")
 
-    class PlannerNode(Node):
-        def __init__(self):
-            super().__init__(NODE)
-            values, shipped = {}, defaults()
-            for name, (_, desc) in PARAMS.items():
-                self.declare_parameter(name, shipped[name], ParameterDescriptor(description=desc, dynamic_typing=True))
-                values[name] = self.get_parameter(name).value
+    def now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def call(self, fn, *args):
+        """Run a loop method under the lock; send what it returns; never die on odd input."""
+        with self.lock:
             try:
-                cfg = self.cfg = PlannerConfig(values)
-            except ValueError as err:
-                raise UsageError(str(err)) from err
-            log = self.get_logger()
-            log.info(f"loading scenario {cfg.scenario!r} and its roadmap")
-            # The search has a planner of its own; this one only computes stopping paths.
-            self.stack = build_stack(cfg, log=log.info, warm_up=cfg.watchdog_stop == "path")
-            self.executor_kind = cfg.executor
-            # One lock orders every call into the loop: the executor's callbacks and the
-            # decider's result thread.
-            self.lock = threading.Lock()
-            self.loop = ControlLoop(self.stack, log=log.warning, event=self.safety_event)
-            self.requests: dict = {}
-            self.warm = False
-            if cfg.decision_worker == "thread":
-                sys.setswitchinterval(0.001)   # the callbacks must not wait 5 ms behind a search
-            self.decider = make_decider(cfg, self.on_result, self.on_warm)
-            self.ready = ReadyAnnouncer(self, NODE)
-            self.pub_traj = self.create_publisher(JointTrajectory, "/arm_controller/joint_trajectory", qos(10))
-            self.pub_status = self.create_publisher(PlannerStatus, "/planner/status", qos(10))
-            self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos(10))
-            self.pub_events = self.create_publisher(SafetyEvent, "/safety/events", qos(100))
-            self.create_subscription(JointState, "/joint_states", self.on_joints, qos(10))
-            self.create_subscription(Scene, "/scene", self.on_scene, qos(1, latched=True))
-            self.create_subscription(TaskStatus, "/task_status", lambda m: self.call(
-                self.loop.on_task_status, m.started), qos(1, latched=True))
-            for h in self.loop.human_ids:
-                self.create_subscription(PointStamped, f"/{h}/hand", lambda m, h=h: self.on_hand(h, m), qos(10))
-                self.create_subscription(GoalBelief, f"/{h}/goal_belief",
-                                         lambda m, h=h: self.on_belief(h, m), qos(10))
-                if cfg.algorithm == "oracle":
-                    self.create_subscription(HumanGoal, f"/{h}/true_goal",
-                                             lambda m, h=h: self.call(self.loop.on_true_goal, h, m.goal_id),
-                                             qos(10, latched=True))
-            self.create_timer(cfg.control_period_s, self.on_tick)
-            self.create_timer(max(cfg.watchdog_period_s, 0.005), lambda: self.call(self.loop.watchdog, self.now()))
-            self.create_timer(1.0, self.publish_diagnostics)
-            log.info(f"planner: {cfg.algorithm}, {len(self.stack.roadmap.nodes)} roadmap nodes, "
-                     f"{len(self.loop.goal_ids)} cans, humans {self.loop.human_ids}, period "
-                     f"{cfg.control_period_s} s, search in a {cfg.decision_worker}; warming up")
+                self.send(fn(*args))
+            except Exception as err:  # noqa: BLE001 - counted and logged, the arm brakes
+                self.loop.reject_internal(getattr(fn, "__name__", "callback"), err)
+                self.loop.braking = False
+                self.send(self.loop.brake(f"internal error {type(err).__name__}", self.now()))
 
-        def now(self):
-            return self.get_clock().now().nanoseconds * 1e-9
+    # -- inputs ----------------------------------------------------------------------
+    def on_joints(self, m):
+        self.call(self.loop.on_joint_state, m.name, m.position, m.velocity, stamp_s(m.header.stamp), self.now())
 
-        def call(self, fn, *args):
-            """Run a loop method under the lock; send what it returns; never die on odd input."""
-            with self.lock:
-                try:
-                    self.send(fn(*args))
-                except Exception as err:  # noqa: BLE001 - counted and logged, the arm brakes
-                    self.loop.reject_internal(getattr(fn, "__name__", "callback"), err)
-                    self.loop.braking = False
-                    self.send(self.loop.brake(f"internal error {type(err).__name__}", self.now()))
+    def on_hand(self, h, m):
+        self.call(self.loop.on_hand, h, (m.point.x, m.point.y, m.point.z), m.header.frame_id,
+                  stamp_s(m.header.stamp), self.now())
 
-        # -- inputs ----------------------------------------------------------------------
-        def on_joints(self, m):
-            self.call(self.loop.on_joint_state, m.name, m.position, m.velocity, stamp_s(m.header.stamp), self.now())
+    def on_belief(self, h, m):
+        self.call(self.loop.on_belief, h, m.goal_ids, m.probabilities, m.human_id,
+                  stamp_s(m.header.stamp), self.now())
 
-        def on_hand(self, h, m):
-            self.call(self.loop.on_hand, h, (m.point.x, m.point.y, m.point.z), m.header.frame_id,
-                      stamp_s(m.header.stamp), self.now())
+    def on_scene(self, m):
+        objs = [inputs.SceneObjectIn(o.id, (o.position.x, o.position.y, o.position.z), o.radius, o.height)
+                for o in m.objects]
+        self.call(self.loop.on_scene, objs, m.scenario, m.header.frame_id)
 
-        def on_belief(self, h, m):
-            self.call(self.loop.on_belief, h, m.goal_ids, m.probabilities, m.human_id,
-                      stamp_s(m.header.stamp), self.now())
+    # -- the control step ------------------------------------------------------------
+    def on_warm(self, seconds):
+        self.get_logger().info(f"search {self.cfg.decision_worker} ready: model kernels in "
+                               f"{seconds:.1f} s (compiled on the first run, then cached)")
+        self.warm = True
 
-        def on_scene(self, m):
-            objs = [inputs.SceneObjectIn(o.id, (o.position.x, o.position.y, o.position.z), o.radius, o.height)
-                    for o in m.objects]
-            self.call(self.loop.on_scene, objs, m.scenario, m.header.frame_id)
+    def on_tick(self):
+        self.call(self._tick)
 
-        # -- the control step ------------------------------------------------------------
-        def on_warm(self, seconds):
-            self.get_logger().info(f"search {self.cfg.decision_worker} ready: model kernels in "
-                                   f"{seconds:.1f} s (compiled on the first run, then cached)")
-            self.warm = True
+    def _tick(self):
+        now = self.now()
+        if not self.warm:
+            self.ready.announce(False, "warming up the model")
+            stale = self.loop.stale_reason(now)
+            return self.loop.brake("warming up" + (f"; {stale}" if stale else ""), now)
+        ok, detail = self.loop.readiness(now)
+        if not self.ready.ready:
+            self.ready.announce(ok, f"model warm, {detail}")
+        out = self.loop.step(now)
+        if isinstance(out, PlanRequest):
+            self.requests[out.seq] = out
+            if not self.decider.submit(out.seq, out.input):
+                return self.loop.abandon(out, "the search worker is gone", now)
+            return None
+        return out
 
-        def on_tick(self):
-            self.call(self._tick)
-
-        def _tick(self):
+    def on_result(self, seq, decision, error):
+        """From the decider's thread: the decision (or failure) of request `seq`."""
+        with self.lock:
             now = self.now()
-            if not self.warm:
-                self.ready.announce(False, "warming up the model")
-                stale = self.loop.stale_reason(now)
-                return self.loop.brake("warming up" + (f"; {stale}" if stale else ""), now)
-            ok, detail = self.loop.readiness(now)
-            if not self.ready.ready:
-                self.ready.announce(ok, f"model warm, {detail}")
-            out = self.loop.step(now)
-            if isinstance(out, PlanRequest):
-                self.requests[out.seq] = out
-                if not self.decider.submit(out.seq, out.input):
-                    return self.loop.abandon(out, "the search worker is gone", now)
-                return None
-            return out
-
-        def on_result(self, seq, decision, error):
-            """From the decider's thread: the decision (or failure) of request `seq`."""
-            with self.lock:
-                now = self.now()
-                req = self.requests.pop(seq, None) if seq is not None else self.loop.in_flight
-                if error:
-                    self.get_logger().error(f"search failed: {error}", throttle_duration_sec=2.0)
-                    if req is not None:
-                        self.send(self.loop.abandon(req, error, now))
-                    return
+            req = self.requests.pop(seq, None) if seq is not None else self.loop.in_flight
+            if error:
+                self.get_logger().error(f"search failed: {error}", throttle_duration_sec=2.0)
                 if req is not None:
-                    self.send(self.loop.complete(req, decision, now))
-
-        def send(self, cmd):
-            if not isinstance(cmd, Command):
+                    self.send(self.loop.abandon(req, error, now))
                 return
-            if cmd.waypoints is not None and self.cfg.command:
-                msg = JointTrajectory()
-                msg.header.stamp = self.get_clock().now().to_msg()
-                msg.joint_names = list(self.loop.joint_names)
-                for q, t in zip(cmd.waypoints, cmd.times):
-                    pt = JointTrajectoryPoint(positions=[float(x) for x in q])
-                    pt.time_from_start = Duration(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))
-                    msg.points.append(pt)
-                self.pub_traj.publish(msg)
-            st = PlannerStatus(algorithm=self.cfg.algorithm, action=cmd.action, reason=cmd.reason,
-                               target_id=self.loop.goal_ids[cmd.target] if cmd.target >= 0 else "",
-                               target_node=-1, planning_time_s=float(cmd.planning_time_s))
-            st.header.stamp, st.header.frame_id = self.get_clock().now().to_msg(), "world"
-            for key, typ in (("trials", int), ("scenarios", int), ("tree_nodes", int),
-                             ("tree_depth", int), ("root_lower", float), ("root_upper", float)):
-                setattr(st, key, typ(cmd.stats.get(key, 0)))
-            self.pub_status.publish(st)
+            if req is not None:
+                self.send(self.loop.complete(req, decision, now))
 
-        # -- outputs ---------------------------------------------------------------------
-        def safety_event(self, what, detail):
-            ev = SafetyEvent(kind=int(SafetyEvent.WATCHDOG), agent_a="planner", agent_b=what,
-                             distance=math.nan, detail=detail)
-            ev.header.stamp, ev.header.frame_id = self.get_clock().now().to_msg(), "world"
-            self.pub_events.publish(ev)
+    def send(self, cmd):
+        if not isinstance(cmd, Command):
+            return
+        if cmd.waypoints is not None and self.cfg.command:
+            msg = JointTrajectory()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.joint_names = list(self.loop.joint_names)
+            for q, t in zip(cmd.waypoints, cmd.times):
+                pt = JointTrajectoryPoint(positions=[float(x) for x in q])
+                pt.time_from_start = Duration(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))
+                msg.points.append(pt)
+            self.pub_traj.publish(msg)
+        st = PlannerStatus(algorithm=self.cfg.algorithm, action=cmd.action, reason=cmd.reason,
+                           target_id=self.loop.goal_ids[cmd.target] if cmd.target >= 0 else "",
+                           target_node=-1, planning_time_s=float(cmd.planning_time_s))
+        st.header.stamp, st.header.frame_id = self.get_clock().now().to_msg(), "world"
+        for key, typ in (("trials", int), ("scenarios", int), ("tree_nodes", int),
+                         ("tree_depth", int), ("root_lower", float), ("root_upper", float)):
+            setattr(st, key, typ(cmd.stats.get(key, 0)))
+        self.pub_status.publish(st)
 
-        def publish_diagnostics(self):
+    # -- outputs ---------------------------------------------------------------------
+    def safety_event(self, what, detail):
+        ev = SafetyEvent(kind=int(SafetyEvent.WATCHDOG), agent_a="planner", agent_b=what,
+                         distance=math.nan, detail=detail)
+        ev.header.stamp, ev.header.frame_id = self.get_clock().now().to_msg(), "world"
+        self.pub_events.publish(ev)
+
+    def publish_diagnostics(self):
+        with self.lock:
+            level, message, values = self.loop.diagnostics(self.now())
+        st = DiagnosticStatus(name="hrc_planner/planner", hardware_id="ur5e", message=message,
+                              level=DiagnosticStatus.WARN if level == "warn" else DiagnosticStatus.OK)
+        st.values = key_values(values)
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+    def shutdown(self):
+        self.decider.close()
+        if self.cfg.summary_path:
             with self.lock:
-                level, message, values = self.loop.diagnostics(self.now())
-            st = DiagnosticStatus(name="hrc_planner/planner", hardware_id="ur5e", message=message,
-                                  level=DiagnosticStatus.WARN if level == "warn" else DiagnosticStatus.OK)
-            st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-            arr = DiagnosticArray(status=[st])
-            arr.header.stamp = self.get_clock().now().to_msg()
-            self.pub_diag.publish(arr)
+                data = dict(self.loop.summary(), algorithm=self.cfg.algorithm,
+                            warm_up_s=self.decider.warm_s, decision_worker=self.cfg.decision_worker)
+            path = Path(self.cfg.summary_path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(data, indent=2) + "\n")
 
-        def shutdown(self):
-            self.decider.close()
-            if self.cfg.summary_path:
-                with self.lock:
-                    data = dict(self.loop.summary(), algorithm=self.cfg.algorithm,
-                                warm_up_s=self.decider.warm_s, decision_worker=self.cfg.decision_worker)
-                path = Path(self.cfg.summary_path)
-                path.parent.mkdir(parents=True, exist_ok=True)
-                path.write_text(json.dumps(data, indent=2) + "\n")
-
-    return PlannerNode()
 
 
 def main(argv=None) -> int:
-    argv = list(sys.argv if argv is None else argv)
-    head = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
-    if any(a in ("-h", "--help") for a in head[1:]):
-        print(help_text(__doc__.split("\n\n", 1)[1], TOPICS))
-        return 0
-    from hrc_common.node_runner import run_node
-    return run_node(make_node, argv, name=NODE)
+    return node_main(PlannerNode, argv, name=NODE, help_text=lambda: help_text(
+        PACKAGE, NODE, __doc__.split("\n\n", 1)[1], SPEC, defaults(), config_path(), TOPICS))
 
 
 if __name__ == "__main__":

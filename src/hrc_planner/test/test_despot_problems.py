@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hrc_planner.despot import DespotConfig, run_episode
+from hrc_planner.despot import DespotConfig, run_pomdp_episode
 from hrc_planner.problems.rocksample import BAD, GOOD, NONE, RockSample
 from hrc_planner.problems.tag import Tag
 
@@ -97,24 +97,25 @@ def test_tag_map_and_opponent():
 def test_runner_deterministic_with_trial_budget():
     m = Tag()
     cfg = DespotConfig(num_scenarios=50, pruning=0.01)
-    a = run_episode(m, cfg, seed=5, trials_per_step=3, max_steps=15, num_particles=300)
-    b = run_episode(m, cfg, seed=5, trials_per_step=3, max_steps=15, num_particles=300)
+    a = run_pomdp_episode(m, cfg, seed=5, trials_per_step=3, max_steps=15, num_particles=300)
+    b = run_pomdp_episode(m, cfg, seed=5, trials_per_step=3, max_steps=15, num_particles=300)
     assert a.actions == b.actions and a.discounted_return == b.discounted_return
     assert a.steps == len(a.actions) <= 15
 
 
 def test_runner_stops_at_terminal():
     m = RockSample()
-    ep = run_episode(m, DespotConfig(num_scenarios=50), seed=1, trials_per_step=0, max_steps=90)
+    ep = run_pomdp_episode(m, DespotConfig(num_scenarios=50), seed=1, trials_per_step=0, max_steps=90)
     # zero budget: the default policy (EAST) leaves after 7 steps
     assert ep.actions == [1] * 7 and ep.terminal
     assert ep.discounted_return == pytest.approx(10 * 0.95 ** 6)
 
 
 def _bench(*args):
-    return subprocess.run([sys.executable, '-m', 'hrc_planner.bench_despot', *args],
+    script = PKG.parents[1] / 'scripts' / 'bench_despot.py'
+    return subprocess.run([sys.executable, str(script), *args],
                           capture_output=True, text=True, cwd=PKG, timeout=120,
-                          env={'PYTHONPATH': str(PKG), 'PATH': '/usr/bin:/bin'})
+                          env={'PATH': '/usr/bin:/bin'})
 
 
 def test_bench_cli(tmp_path):

@@ -1,6 +1,5 @@
 """Solver behaviour: determinism, edge cases, pruning, time budget."""
 
-import time
 
 import numpy as np
 import pytest
@@ -120,22 +119,33 @@ def test_pruning_scenarios_identical():
     assert np.array_equal(s0.randoms, s1.randoms)
 
 
-@pytest.mark.parametrize('model_cls,budget', [(RockSample, 0.05), (Tag, 0.05)])
-def test_time_budget_honoured(model_cls, budget):
+class TickClock:
+    """A deterministic clock: every reading is `tick` seconds after the previous one."""
+
+    def __init__(self, tick: float):
+        self.tick, self.now = tick, 0.0
+
+    def __call__(self) -> float:
+        self.now += self.tick
+        return self.now
+
+
+@pytest.mark.parametrize('model_cls', [RockSample, Tag])
+def test_time_budget_honoured(model_cls):
+    """The search stops on its budget, by the clock it is given: it never starts an
+    expansion predicted to overrun, and it uses the budget rather than stopping early.
+    (Wall-clock figures under load are bench_despot's: plan p99.)"""
     model = model_cls()
     belief = model.initial_belief(np.random.default_rng(0), 2000)
-    solver = Despot(model, DespotConfig(num_scenarios=500, pruning=0.01))
-    times = []
-    for i in range(5):
-        t0 = time.perf_counter()
-        res = solver.search(belief, np.random.default_rng(i), time_budget=budget)
-        times.append(time.perf_counter() - t0)
-        assert res.stats.trials >= 1
-    # 10 ms is the target (see the benchmark's p99); the test allows for a
-    # loaded shared machine, and for one search preempted (a fresh-clone run had one
-    # search of 133 ms among four of 50-55 ms)
-    assert np.median(times) < budget + 0.010
-    assert sorted(times)[-2] < budget + 0.030
+    tick, budget = 1e-4, 0.05
+    trials = []
+    for b in (budget, 2 * budget):
+        solver = Despot(model, DespotConfig(num_scenarios=500, pruning=0.01), clock=TickClock(tick))
+        res = solver.search(belief, np.random.default_rng(1), time_budget=b)
+        assert res.stats.stop_reason == 'budget'
+        assert abs(res.stats.elapsed_s - b) <= 5 * tick     # a few clock readings
+        trials.append(res.stats.trials)
+    assert 1 <= trials[0] < trials[1]
 
 
 def test_weighted_particles_sampled_by_weight():

@@ -1,9 +1,10 @@
-"""The HRC POMDP on a small hand-made roadmap: motion limits, grasps, rewards and bounds."""
+"""The HRC POMDP on a small hand-made roadmap: motion limits, grasps, rewards, the shield
+and bounds. Models are built with the shipped decision rules unless a test names others."""
 import numpy as np
 import pytest
 
-from hrc_planner.pomdp.hrc_model import (CARRY, GRASP, REACH, HrcModel, HumanMotion,
-                                         ModelParams, RoadmapArrays, Rewards)
+from hrc_planner.pomdp.decision_rules import DecisionRules
+from hrc_planner.pomdp.hrc_model import HrcModel, HumanMotion, ModelParams, Phase, RoadmapArrays
 from hrc_planner.pomdp import rng as prng
 
 
@@ -24,8 +25,8 @@ def line_roadmap(n=11, spacing=0.2, goals=(4, 10), vmax=np.pi):
                          np.full(n, 0.5))
 
 
-def model(humans=((5.0, 5.0, 0.9),), dropoffs=((5.0, 6.0, 0.9),), **kw):
-    return HrcModel(line_roadmap(), humans, dropoffs, ModelParams(**kw))
+def model(humans=((5.0, 5.0, 0.9),), dropoffs=((5.0, 6.0, 0.9),), rules=DecisionRules(), **kw):
+    return HrcModel(line_roadmap(), humans, dropoffs, ModelParams(**kw), rules=rules)
 
 
 def particles(m, n=8, node=0, hand=(5.0, 5.0, 0.9), goal=0):
@@ -72,15 +73,22 @@ def test_moving_toward_a_can_that_is_gone_brakes():
 
 
 def test_r_hum_fires_only_for_a_moving_arm_within_d_hum():
-    m = model()
-    hand_near = (0.3, 0.0, 0.95)   # next to the arm's capsule at x ~ 0.2-0.3
-    x = particles(m, node=0, hand=hand_near)
-    _, r_move, _, _ = m.step(x, 1, np.full(len(x), 0.5))
-    _, r_stop, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+    m = accel_model()
+    # The arm on edge 6 -> 7 toward can 1, a hand 0.15 m ahead of it walking to can 1 too:
+    # braking from full speed, the arm still moves within D_hum; standing, it does not.
+    x = particles(m, n=2, node=0, hand=(1.35, 0.0, 0.95), goal=1)
+    x[:, m.layout.U], x[:, m.layout.V], x[:, m.layout.S] = 6, 7, 0.0
+    x[:, m.layout.HEADING] = 1
+    moving, standing = x.copy(), x.copy()
+    moving[:, m.layout.SPEED] = 1.0
+    assert np.all(m.min_hand_distance(x) < m.p.d_hum)
+    assert np.all(m.min_hand_distance(x) > m.p.contact_margin)
+    _, r_move, _, _ = m.step(moving, m.brake_action, np.full(2, 0.5))
+    _, r_stop, _, _ = m.step(standing, m.brake_action, np.full(2, 0.5))
     assert np.all(r_move <= m.p.rewards.human)
     assert np.allclose(r_stop, m.p.rewards.brake + m.p.rewards.time)
-    x_far = particles(m, node=0)
-    _, r_far, _, _ = m.step(x_far, 1, np.full(len(x), 0.5))
+    x_far = particles(m, n=2, node=0)
+    _, r_far, _, _ = m.step(x_far, 1, np.full(2, 0.5))
     assert np.allclose(r_far, m.p.rewards.time)
 
 
@@ -90,7 +98,7 @@ def test_a_hand_reaching_its_goal_removes_the_can_in_the_next_state():
     x = particles(m, node=0, hand=goal_point + [0.04, 0, 0], goal=1)
     x1, _, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
     assert np.all(~m.remaining(x1)[:, 1])
-    assert np.all(x1[:, m.layout.phase(0)] == GRASP)
+    assert np.all(x1[:, m.layout.phase(0)] == Phase.GRASP)
 
 
 def test_all_cans_gone_is_terminal():
@@ -199,89 +207,93 @@ def test_a_standing_arm_touched_by_a_hand_pays_r_hum():
     assert np.all(r <= m.p.rewards.human)
 
 
-def test_with_the_shield_on_an_approach_within_d_far_is_executed_as_sb():
+def test_with_the_shield_an_approach_within_d_far_is_executed_as_sb():
     m = model()
     x = particles(m, n=4, node=0, hand=(0.5, 0.0, 0.95), goal=0)
-    free, _, _, _ = m.step(x, 1, np.full(len(x), 0.5))
-    assert np.all(free[:, m.layout.U] >= 1)                     # unshielded: the arm moves on
-    m.shield = True
-    x1, r, _, _ = m.step(x, 1, np.full(len(x), 0.5))
+    far = particles(m, n=4, node=0, hand=(5.0, 5.0, 0.9), goal=0)
+    free, _, _, _, free_blocked = m.step_blocked(far, 1, np.full(len(x), 0.5))
+    assert np.all(free[:, m.layout.U] >= 1) and not free_blocked.any()  # no hand near: it moves on
+    x1, r, _, _, blocked = m.step_blocked(x, 1, np.full(len(x), 0.5))
     assert np.allclose(m.arm_config(x1), m.arm_config(x))      # shielded: it stays
-    assert m.last_blocked.all()
+    assert blocked.all()
     assert np.allclose(r, m.p.rewards.time + m.p.rewards.brake)
-    assert np.allclose(x1[:, m.layout.hand(0)], free[:, m.layout.hand(0)])  # the hand moved all the same
+    braked, _, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+    assert np.allclose(x1[:, m.layout.hand(0)], braked[:, m.layout.hand(0)])  # the hand moved all the same
+    assert not np.allclose(x1[:, m.layout.hand(0)], x[:, m.layout.hand(0)])
     assert np.all(m.shield_filter(x, np.full(len(x), 1)) == m.brake_action)
+    # step is step_blocked without the mask, and neither leaves anything behind
+    assert all(np.array_equal(p, q) for p, q in zip(m.step(x, 1, np.full(len(x), 0.5)), (x1, r)))
+    assert not hasattr(m, "last_blocked")
 
 
 def test_the_shield_lets_a_move_away_from_the_hand_through():
     m = model()
-    m.shield = True
     x = particles(m, n=4, node=5, hand=(0.6, 0.0, 0.95), goal=0)
     before = m.min_hand_distance(x)
-    x1, _, _, _ = m.step(x, 1, np.full(len(x), 0.5))
-    assert not m.last_blocked.any()
+    x1, _, _, _, blocked = m.step_blocked(x, 1, np.full(len(x), 0.5))
+    assert not blocked.any()
     assert np.all(x1[:, m.layout.U] > 5)
     assert np.all(m.min_hand_distance(x1) > before)
     assert np.all(m.shield_filter(x, np.full(len(x), 1)) == 1)
 
 
-def test_a_race_the_arm_loses_delays_the_rest_of_its_plan_in_the_leaf_value():
-    m = model()
+def test_a_race_the_arm_loses_waits_for_the_hand_in_the_leaf_value():
+    """A can the hand reaches first keeps the arm waiting until the hand has lingered there
+    (and carried the can away): the longer the hand lingers, the lower the plan's value. A
+    race the arm wins does not wait."""
+    brief, long = (model(human=HumanMotion(linger=linger)) for linger in (0.4, 2.0))
     # The hand is at can 0 already (the arm at node 0 loses it), can 1 stays for the arm.
-    x = particles(m, n=2, node=0, hand=(0.8, 0.0, 0.93), goal=0)
-    m.lost_race_waits = False
-    quick = m.race_value(x)
-    m.lost_race_waits = True
-    waiting = m.race_value(x)
-    assert np.all(waiting < quick)
-    # A race the arm wins is not affected.
-    far = particles(m, n=2, node=3, hand=(5.0, 5.0, 0.9), goal=0)
-    m.lost_race_waits = False
-    a = m.race_value(far)
-    m.lost_race_waits = True
-    assert np.allclose(m.race_value(far), a)
+    x = particles(brief, n=2, node=0, hand=(0.8, 0.0, 0.93), goal=0)
+    assert np.all(long.race_value(x) < brief.race_value(x) - 1.0)
+    far = particles(brief, n=2, node=3, hand=(5.0, 5.0, 0.9), goal=0)
+    assert np.allclose(long.race_value(far), brief.race_value(far))
 
 
-def slow_model(**kw):
+def slow_model(rules=DecisionRules()):
     """The line roadmap with acceleration limits (0.1 of full speed per step): from rest
     the arm covers less in a step than the hand does."""
     base = line_roadmap()
     rm = RoadmapArrays(base.nodes, base.ee, base.dist, base.next_hop, base.goal_nodes,
                        base.goal_points, base.vmax, base.cap_a, base.cap_b, base.cap_r,
                        base.clearance, acceleration_limits=base.vmax)
-    return HrcModel(rm, ((5.0, 5.0, 0.9),), ((5.0, 6.0, 0.9),), ModelParams(), shield=True, **kw)
+    return HrcModel(rm, ((5.0, 5.0, 0.9),), ((5.0, 6.0, 0.9),), ModelParams(), rules=rules)
 
 
 def test_the_relative_shield_lets_a_standing_arm_step_aside_from_an_approaching_hand():
     # Against `now` every move looks like an approach while the hand walks toward the arm.
-    m = slow_model()
+    plain, relative = slow_model(DecisionRules(shield_relative=False)), slow_model()
     # Arm at rest at node 5 (x = 1.0), the hand at x = 0.55 walking toward can 0 (x = 0.8).
-    x = particles(m, n=4, node=5, hand=(0.55, 0.0, 0.95), goal=0)
-    now = m.min_hand_distance(x)
-    assert np.all((now > m.p.d_hum + 0.03) & (now < m.p.d_far))
+    x = particles(plain, n=4, node=5, hand=(0.55, 0.0, 0.95), goal=0)
+    now = plain.min_hand_distance(x)
+    assert np.all((now > plain.p.d_hum + plain.p.shield_band) & (now < plain.p.d_far))
     away = np.full(len(x), 1)                              # can 1 at node 10: away from the hand
     toward = np.full(len(x), 0)
-    assert np.all(m.shield_filter(x, away) == m.brake_action)       # nearer than now: blocked
-    m.shield_relative = True
-    x1, _, _, _ = m.step(x, away, np.full(len(x), 0.5))
-    assert not m.last_blocked.any()
+    assert np.all(plain.shield_filter(x, away) == plain.brake_action)   # nearer than now: blocked
+    m = relative
+    x1, _, _, _, blocked = m.step_blocked(x, away, np.full(len(x), 0.5))
+    assert not blocked.any()
     braked, _, _, _ = m.step(x, np.full(len(x), m.brake_action), np.full(len(x), 0.5))
     assert np.all(m.min_hand_distance(x1) > m.min_hand_distance(braked))
     assert np.all(m.shield_filter(x, away) == 1)
     assert np.all(m.shield_filter(x, toward) == m.brake_action)     # toward the hand: still SB
 
 
-def test_the_relative_shield_lets_an_arm_just_outside_d_hum_back_away():
-    m = slow_model()
-    # Arm at rest at node 5 (x = 1.0); a hand resting (grasping) 0.215 m from it, inside
-    # the band D_hum .. D_hum + 3 cm where the plain shield allows no motion at all.
+def grasping_hand_in_the_band(m):
+    """Arm at rest at node 5 (x = 1.0); a hand resting (grasping) 0.215 m from it, inside
+    the band D_hum .. D_hum + shield_band where the plain shield allows no motion at all."""
     x = m.make_particles(np.random.default_rng(0), 4, (5, 5, 0.0), [np.array([0.664, 0.0, 0.95])],
-                         np.ones(m.n_cans, bool), [np.array([1.0, 0.0])], phases=[GRASP])
+                         np.ones(m.n_cans, bool), [np.array([1.0, 0.0])], phases=[Phase.GRASP])
     now = m.min_hand_distance(x)
-    assert np.all((now > m.p.d_hum) & (now < m.p.d_hum + 0.03))
+    assert np.all((now > m.p.d_hum) & (now < m.p.d_hum + m.p.shield_band))
+    return x, now
+
+
+def test_the_relative_shield_with_the_band_escape_lets_an_arm_just_outside_d_hum_back_away():
+    plain = slow_model(DecisionRules(shield_relative=False, shield_band_escape=True))
+    m = slow_model(DecisionRules(shield_band_escape=True))
+    x, now = grasping_hand_in_the_band(m)
     away, toward = np.full(len(x), 1), np.full(len(x), 0)
-    assert np.all(m.shield_filter(x, away) == m.brake_action)
-    m.shield_relative = True
+    assert np.all(plain.shield_filter(x, away) == plain.brake_action)
     assert np.all(m.shield_filter(x, away) == 1)
     x1, _, _, _ = m.step(x, away, np.full(len(x), 0.5))
     assert np.all(m.min_hand_distance(x1) > now)
@@ -289,22 +301,20 @@ def test_the_relative_shield_lets_an_arm_just_outside_d_hum_back_away():
 
 
 def test_without_the_band_escape_the_relative_shield_keeps_an_arm_just_outside_d_hum_standing():
-    m = slow_model(shield_relative=True, shield_band_escape=False)
-    x = m.make_particles(np.random.default_rng(0), 4, (5, 5, 0.0), [np.array([0.664, 0.0, 0.95])],
-                         np.ones(m.n_cans, bool), [np.array([1.0, 0.0])], phases=[GRASP])
-    now = m.min_hand_distance(x)
-    assert np.all((now > m.p.d_hum) & (now < m.p.d_hum + 0.03))
+    m = slow_model()
+    assert not m.rules.shield_band_escape and m.rules.shield_relative
+    x, _ = grasping_hand_in_the_band(m)
     assert np.all(m.shield_filter(x, np.full(len(x), 1)) == m.brake_action)
-    m.shield_band_escape = True
-    assert np.all(m.shield_filter(x, np.full(len(x), 1)) == 1)
+    escape = slow_model(DecisionRules(shield_band_escape=True))
+    assert np.all(escape.shield_filter(x, np.full(len(x), 1)) == 1)
 
 
 def test_committed_leaf_value_finishes_the_can_the_arm_heads_for_first():
     # Arm at node 6 (x = 1.2): can 0 (node 4) is 0.4 rad away, can 1 (node 10) 0.8 rad.
     m = model()
+    assert m.rules.commit_heading
     x = particles(m, n=2, node=6, hand=(5.0, 5.0, 0.9))
-    nearest_first = m.race_value(x)
-    m.commit_heading = True
+    nearest_first = model(rules=DecisionRules(commit_heading=False)).race_value(x)
     x[:, m.layout.HEADING] = 0           # heading for the nearer can: the same plan
     assert np.allclose(m.race_value(x), nearest_first)
     x[:, m.layout.HEADING] = 1           # heading for the farther can: 0.8 + 1.2 rad, not 0.4 + 1.2
@@ -317,11 +327,11 @@ def test_with_committed_leaves_one_step_toward_either_can_is_valued_by_that_can(
     """Without commit_heading both children of the root lead to the same nearest-first plan
     (their values differ only by the one step); with it they value their own can first."""
     m = slow_model()     # from rest the arm covers 0.016 rad: can 0 stays the nearer one
+    nearest_first = slow_model(DecisionRules(commit_heading=False))
     x = particles(m, n=2, node=5, hand=(5.0, 5.0, 0.9))   # 0.2 rad from can 0, 1.0 from can 1
     toward0, _, _, _ = m.step(x, 0, np.full(len(x), 0.5))
     toward1, _, _, _ = m.step(x, 1, np.full(len(x), 0.5))
-    plain = m.race_value(toward0) - m.race_value(toward1)
-    m.commit_heading = True
+    plain = nearest_first.race_value(toward0) - nearest_first.race_value(toward1)
     committed = m.race_value(toward0) - m.race_value(toward1)
     assert np.all(committed > plain + 1.0)
 
@@ -330,11 +340,12 @@ def test_the_stopping_shield_brakes_an_arm_that_could_not_stop_outside_d_hum_any
     # Arm at node 7 (x = 1.4) at half speed toward can 1 (x = 2.0); a hand rests by that can.
     # One step on, the arm is still beyond D_far of the hand, but braking from the new speed
     # (0.1 of full speed per step in this model) would carry it within D_hum.
-    m = slow_model(shield_relative=True, shield_band_escape=False)
+    one_step = slow_model(DecisionRules(shield_stopping=False))
+    m = slow_model(DecisionRules(stopping_margin=0.0))
     x = m.make_particles(np.random.default_rng(0), 2, (7, 7, 0.0), [np.array([2.12, 0.0, 0.95])],
-                         np.ones(m.n_cans, bool), [np.array([0.0, 1.0])], phases=[GRASP],
+                         np.ones(m.n_cans, bool), [np.array([0.0, 1.0])], phases=[Phase.GRASP],
                          speed=0.5, heading=1)
-    after, _, _, _ = m.step(x, np.full(len(x), 1), np.full(len(x), 0.5))
+    after, _, _, _ = one_step.step(x, np.full(len(x), 1), np.full(len(x), 0.5))
     assert np.all(m.min_hand_distance(after) > m.p.d_far)
     braking = after.copy()
     closest = []
@@ -342,8 +353,7 @@ def test_the_stopping_shield_brakes_an_arm_that_could_not_stop_outside_d_hum_any
         braking, _, _, _ = m.step(braking, np.full(len(x), m.brake_action), np.full(len(x), 0.5))
         closest.append(m.min_hand_distance(braking))
     assert np.all(np.min(closest, axis=0) < m.p.d_hum)
-    assert np.all(m.shield_filter(x, np.full(len(x), 1)) == 1)       # the one-step test passes it
-    m.shield_stopping = True
+    assert np.all(one_step.shield_filter(x, np.full(len(x), 1)) == 1)  # the one-step test passes it
     assert np.all(m.shield_filter(x, np.full(len(x), 1)) == m.brake_action)
     # far from the hand the same move goes through
     far = x.copy()
@@ -354,10 +364,11 @@ def test_the_stopping_shield_brakes_an_arm_that_could_not_stop_outside_d_hum_any
 def test_the_stopping_margin_brakes_a_move_whose_stop_ends_just_outside_d_hum():
     """A brake that the model stops just outside D_hum is blocked once D_hum is grown by the
     margin (the world's arm stops a little later than the model's)."""
-    m = slow_model(shield_relative=True, shield_band_escape=False)
-    m.shield_stopping = True
+    m = slow_model(DecisionRules(stopping_margin=0.0))
+    margin = slow_model()
+    assert margin.rules.stopping_margin == pytest.approx(0.03)
     x0 = m.make_particles(np.random.default_rng(0), 1, (7, 7, 0.0), [np.array([5.0, 5.0, 0.9])],
-                          np.ones(m.n_cans, bool), [np.array([0.0, 1.0])], phases=[GRASP],
+                          np.ones(m.n_cans, bool), [np.array([0.0, 1.0])], phases=[Phase.GRASP],
                           speed=0.5, heading=1)
     after, _, _, _ = m.step(x0, np.array([1]), np.array([0.5]))
     stop = after.copy()
@@ -375,8 +386,7 @@ def test_the_stopping_margin_brakes_a_move_whose_stop_ends_just_outside_d_hum():
     assert abs(gap) < 1e-4
     x = x0.copy(); x[:, m.layout.hand(0)] = hand
     assert m.shield_filter(x, np.array([1]))[0] == 1                  # stops outside D_hum
-    m.stopping_margin = 0.03
-    assert m.shield_filter(x, np.array([1]))[0] == m.brake_action     # not outside D_hum + 3 cm
+    assert margin.shield_filter(x, np.array([1]))[0] == m.brake_action   # not outside D_hum + 3 cm
 
 
 def test_the_hand_clearance_errs_on_the_safe_side_of_the_capsules_by_at_most_the_cover_error():
@@ -404,6 +414,11 @@ def test_the_hand_clearance_errs_on_the_safe_side_of_the_capsules_by_at_most_the
         t = np.clip(np.einsum("kli,kli->kl", p - a, b - a) / np.einsum("kli,kli->kl", b - a, b - a), 0, 1)
         d = np.linalg.norm(p - (a + t[..., None] * (b - a)), axis=2) - radii
         exact = np.minimum(exact, d.min(axis=1) - m.p.hand_radius)
+    # the roadmap's exact capsule clearance (predict_then_act's) is the same distance
+    u = x[:, m.layout.U].astype(int)
+    hands = x[:, np.r_[m.layout.hand(0), m.layout.hand(1)]].reshape(k, 2, 3)
+    capsule = np.array([rm.capsule_clearance(hands[i], m.p.hand_radius)[u[i]] for i in range(k)])
+    assert np.allclose(capsule, exact, atol=1e-12)
     got = m.min_hand_distance(x)
     assert np.all(got <= exact + 1e-12)
     assert np.all(got >= exact - (np.sqrt(2) - 1) * radii.max() - 1e-12)

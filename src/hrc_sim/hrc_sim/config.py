@@ -12,7 +12,7 @@ from typing import Any, Mapping
 import yaml
 
 from hrc_sim.human import HumanParams
-from hrc_sim.node_util import config_path
+from hrc_common.params import config_path
 from hrc_sim.retreat import RetreatParams
 from hrc_sim.safety import SafetyParams
 from hrc_sim.world import WorldParams
@@ -20,7 +20,7 @@ from hrc_sim.world import WorldParams
 
 def node_defaults(node: str) -> dict[str, Any]:
     """The shipped parameter values of the `world` or `human` node."""
-    data = yaml.safe_load(config_path(node).read_text()) or {}
+    data = yaml.safe_load(config_path("hrc_sim", node, __file__).read_text()) or {}
     return dict((data.get("/**") or {}).get("ros__parameters") or {})
 
 

@@ -11,34 +11,24 @@ import math
 import sys
 import time
 
-from hrc_sim.node_util import Param, Throttle, declare, help_requested, load_defaults, print_help
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from hrc_msgs.msg import HumanGoal, Scene, TaskStatus
+from rclpy.node import Node
+
+from hrc_common.counters import Throttle
+from hrc_common.diagnostics import key_values
+from hrc_common.node_runner import node_main
+from hrc_common.params import config_path, declare, load_defaults, load_spec, node_help, spec_path
+from hrc_common.qos import reliable
+from hrc_common.ready import ReadyAnnouncer
+from hrc_prm.scenario import load_scenario
+from hrc_sim.config import human_params, human_step_s
+from hrc_sim.human import humans_for_scenario
 
 NODE = "human"
-SPEC = [
-    Param("scenario", str, "hrc_prm scenario name or YAML path (start, drop-off, cans)"),
-    Param("human_ids", str, "comma-separated hands to simulate; empty = every human of the scenario"),
-    Param("seed", int, "episode seed; hand i uses a seed derived from (seed, i)"),
-    Param("speed", float, "m/s along the straight reach and carry"),
-    Param("noise", float, "m/sqrt(s), standard deviation of the hand's Gaussian (Wiener) noise"),
-    Param("linger", float, "s held at a can to grasp it"),
-    Param("drop_pause", float, "s held at the drop-off before the next reach"),
-    Param("start_delay", float, "s after the first /scene before the first reach"),
-    Param("wait_for_subscribers", int, "hold the hands still until every hand topic has this many "
-          "subscribers (e.g. world, belief tracker, planner, recorder); 0: start at the first /scene"),
-    Param("wait_for_goal_subscribers", int, "... and every true_goal topic this many (a recorder: "
-          "the first reach's goal is then on record); 0: do not wait"),
-    Param("wait_for_belief_subscribers", int, "... and every /<human>/goal_belief topic this many "
-          "(a recorder: the belief during the first reach is then on record); 0: do not wait"),
-    Param("wait_for_start", bool, "hold the hands still until the world says the episode started "
-          "(/task_status started: true; the world waits for every node of its wait_for_ready)"),
-    Param("erratic_switch_prob", float, "probability that a reach switches goal half-way"),
-    Param("motion", str, "reach model: straight (the paper's) or minjerk (curved, bell-shaped speed)"),
-    Param("curvature", float, "minjerk: sideways bow of a reach, fraction of its length"),
-    Param("hesitate_prob", float, "minjerk: probability that a reach stops and doubles back"),
-    Param("rate_hz", float, "hand points per second; each step is 1/rate_hz simulated s"),
-    Param("max_catchup_steps", int, "most steps run in one tick when the timer lags wall time"),
-    Param("log_throttle_s", float, "s between repeated log lines of one kind"),
-]
+PACKAGE = "hrc_sim"
+SPEC = load_spec(spec_path(PACKAGE, NODE, __file__))   # config/{NODE}.spec.yaml
 TOPICS = """
 publishes: /<human_id>/hand (geometry_msgs/PointStamped, frame world, reliable, depth 10)
            /<human_id>/true_goal (hrc_msgs/HumanGoal, reliable + transient local, depth 1)
@@ -78,175 +68,159 @@ def scene_reason(objects, scenario_cans: dict, scenario: str = "", expected_scen
     return None, ""
 
 
-def make_node():
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from geometry_msgs.msg import PointStamped
-    from hrc_msgs.msg import HumanGoal, Scene, TaskStatus
-    from rclpy.node import Node
 
-    from hrc_common.ready import ReadyAnnouncer
-    from hrc_prm.scenario import load_scenario
-    from hrc_sim.config import human_params, human_step_s
-    from hrc_sim.human import humans_for_scenario
-    from hrc_sim.node_util import diag_values, qos_reliable
 
-    class HumanNode(Node):
-        def __init__(self):
-            super().__init__(NODE)
-            self.p = p = declare(self, SPEC, load_defaults(NODE, SPEC))
-            self.executor_kind = "events"   # the wait set in C++: far cheaper per message
-            self.scenario = load_scenario(p["scenario"])
-            params = human_params(p, self.scenario)
-            self.crowd = humans_for_scenario(self.scenario, params, seed=p["seed"],
-                                             human_ids=[h.strip() for h in p["human_ids"].split(",") if h.strip()] or None)
-            self.dt = human_step_s(p)
-            self.throttle = Throttle(p["log_throttle_s"])
-            self.pub_hand = {m.human_id: self.create_publisher(
-                PointStamped, f"/{m.human_id}/hand", qos_reliable(10)) for m in self.crowd}
-            self.pub_goal = {m.human_id: self.create_publisher(
-                HumanGoal, f"/{m.human_id}/true_goal", qos_reliable(1, latched=True))
-                for m in self.crowd}
-            self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos_reliable(10))
-            self.create_subscription(Scene, "/scene", self.on_scene, qos_reliable(1, latched=True))
-            self.announcer = ReadyAnnouncer(self, NODE)
-            self.world_started = not p["wait_for_start"]
-            if p["wait_for_start"]:
-                self.create_subscription(TaskStatus, "/task_status", self.on_status,
-                                         qos_reliable(1, latched=True))
-            self.remaining: list[str] | None = None  # None until the first /scene
-            self.counters = {"scenes": 0, "timer_overruns": 0}
-            self.can_positions = {c.id: tuple(float(v) for v in c.position)
-                                  for c in self.scenario.cans}
-            self._last_goal = {}
-            self._t0 = None
-            self._steps = 0
-            self._last_diag = 0.0
-            self.timer = self.create_timer(self.dt, self.tick)
-            self.get_logger().info(
-                f"human: {[m.human_id for m in self.crowd]} in scenario {self.scenario.name!r}, "
-                f"speed {params.speed} m/s, noise {params.noise} m/sqrt(s), seed {p['seed']}; "
-                f"waiting for /scene")
+class HumanNode(Node):
+    def __init__(self):
+        super().__init__(NODE)
+        self.p = p = declare(self, SPEC, load_defaults(config_path(PACKAGE, NODE, __file__), SPEC))
+        self.executor_kind = "events"   # the wait set in C++: far cheaper per message
+        self.scenario = load_scenario(p["scenario"])
+        params = human_params(p, self.scenario)
+        self.crowd = humans_for_scenario(self.scenario, params, seed=p["seed"],
+                                         human_ids=[h.strip() for h in p["human_ids"].split(",") if h.strip()] or None)
+        self.dt = human_step_s(p)
+        self.throttle = Throttle(p["log_throttle_s"])
+        self.pub_hand = {m.human_id: self.create_publisher(
+            PointStamped, f"/{m.human_id}/hand", reliable(10)) for m in self.crowd}
+        self.pub_goal = {m.human_id: self.create_publisher(
+            HumanGoal, f"/{m.human_id}/true_goal", reliable(1, latched=True))
+            for m in self.crowd}
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable(10))
+        self.create_subscription(Scene, "/scene", self.on_scene, reliable(1, latched=True))
+        self.announcer = ReadyAnnouncer(self, NODE)
+        self.world_started = not p["wait_for_start"]
+        if p["wait_for_start"]:
+            self.create_subscription(TaskStatus, "/task_status", self.on_status,
+                                     reliable(1, latched=True))
+        self.remaining: list[str] | None = None  # None until the first /scene
+        self.counters = {"scenes": 0, "timer_overruns": 0}
+        self.can_positions = {c.id: tuple(float(v) for v in c.position)
+                              for c in self.scenario.cans}
+        self._last_goal = {}
+        self._t0 = None
+        self._steps = 0
+        self._last_diag = 0.0
+        self.timer = self.create_timer(self.dt, self.tick)
+        self.get_logger().info(
+            f"human: {[m.human_id for m in self.crowd]} in scenario {self.scenario.name!r}, "
+            f"speed {params.speed} m/s, noise {params.noise} m/sqrt(s), seed {p['seed']}; "
+            f"waiting for /scene")
 
-        def on_scene(self, msg):
-            objs = [(o.id, (o.position.x, o.position.y, o.position.z), o.radius, o.height)
-                    for o in msg.objects]
-            reason, detail = scene_reason(objs, self.can_positions, msg.scenario,
-                                          self.scenario.name, msg.header.frame_id)
-            if reason is not None:
-                key = f"rejected.scene.{reason}"
-                self.counters[key] = self.counters.get(key, 0) + 1
-                self.throttle(key, self.get_logger().warning,
-                              f"/scene rejected ({detail}); the hands keep the last good scene "
-                              f"[{key}: {self.counters[key]} so far]")
-                return
-            self.counters["scenes"] += 1
-            first = self.remaining is None
-            self.remaining = [o[0] for o in objs]
-            if first:
-                self.get_logger().info(f"first /scene: {len(self.remaining)} cans")
+    def on_scene(self, msg):
+        objs = [(o.id, (o.position.x, o.position.y, o.position.z), o.radius, o.height)
+                for o in msg.objects]
+        reason, detail = scene_reason(objs, self.can_positions, msg.scenario,
+                                      self.scenario.name, msg.header.frame_id)
+        if reason is not None:
+            key = f"rejected.scene.{reason}"
+            self.counters[key] = self.counters.get(key, 0) + 1
+            self.throttle(key, self.get_logger().warning,
+                          f"/scene rejected ({detail}); the hands keep the last good scene "
+                          f"[{key}: {self.counters[key]} so far]")
+            return
+        self.counters["scenes"] += 1
+        first = self.remaining is None
+        self.remaining = [o[0] for o in objs]
+        if first:
+            self.get_logger().info(f"first /scene: {len(self.remaining)} cans")
 
-        def on_status(self, msg):
-            if msg.started and not self.world_started:
-                self.world_started = True
-                self.get_logger().info("the world started the episode")
+    def on_status(self, msg):
+        if msg.started and not self.world_started:
+            self.world_started = True
+            self.get_logger().info("the world started the episode")
 
-        def ready(self) -> bool:
-            """A scene has arrived and every hand topic has its expected subscribers (so a
-            recorder or planner still discovering misses nothing of the first reach): this
-            node is ready. The hands start then, or, with wait_for_start, once the world has
-            started the episode."""
-            if self.remaining is None:
-                self.announcer.announce(False, "waiting for /scene")
-                return False
-            need = int(self.p["wait_for_subscribers"])
-            have = min(pub.get_subscription_count() for pub in self.pub_hand.values())
-            goal_need = int(self.p["wait_for_goal_subscribers"])
-            goal_have = min(pub.get_subscription_count() for pub in self.pub_goal.values())
-            if goal_have < goal_need:
+    def ready(self) -> bool:
+        """A scene has arrived and every hand topic has its expected subscribers (so a
+        recorder or planner still discovering misses nothing of the first reach): this
+        node is ready. The hands start then, or, with wait_for_start, once the world has
+        started the episode."""
+        if self.remaining is None:
+            self.announcer.announce(False, "waiting for /scene")
+            return False
+        need = int(self.p["wait_for_subscribers"])
+        have = min(pub.get_subscription_count() for pub in self.pub_hand.values())
+        goal_need = int(self.p["wait_for_goal_subscribers"])
+        goal_have = min(pub.get_subscription_count() for pub in self.pub_goal.values())
+        if goal_have < goal_need:
+            self.throttle("waiting", self.get_logger().info,
+                          f"holding the hands: {goal_have} of {goal_need} subscribers on "
+                          f"the true_goal topics")
+            return False
+        belief_need = int(self.p["wait_for_belief_subscribers"])
+        if belief_need > 0:   # the belief tracker's topics, published by another node
+            belief_have = min(self.count_subscribers(f"/{h}/goal_belief") for h in self.pub_goal)
+            if belief_have < belief_need:
                 self.throttle("waiting", self.get_logger().info,
-                              f"holding the hands: {goal_have} of {goal_need} subscribers on "
-                              f"the true_goal topics")
+                              f"holding the hands: {belief_have} of {belief_need} subscribers "
+                              f"on the goal_belief topics")
                 return False
-            belief_need = int(self.p["wait_for_belief_subscribers"])
-            if belief_need > 0:   # the belief tracker's topics, published by another node
-                belief_have = min(self.count_subscribers(f"/{h}/goal_belief") for h in self.pub_goal)
-                if belief_have < belief_need:
-                    self.throttle("waiting", self.get_logger().info,
-                                  f"holding the hands: {belief_have} of {belief_need} subscribers "
-                                  f"on the goal_belief topics")
-                    return False
-            if have < need:
-                self.throttle("waiting", self.get_logger().info,
-                              f"holding the hands: {have} of {need} subscribers on the hand topics")
-                return False
-            self.announcer.announce(True, f"{len(self.remaining)} cans, {have} subscribers")
-            if not self.world_started:
-                return False
-            self._t0 = time.monotonic()
-            self.get_logger().info(f"starting ({len(self.remaining)} cans, {have} subscribers)")
-            return True
+        if have < need:
+            self.throttle("waiting", self.get_logger().info,
+                          f"holding the hands: {have} of {need} subscribers on the hand topics")
+            return False
+        self.announcer.announce(True, f"{len(self.remaining)} cans, {have} subscribers")
+        if not self.world_started:
+            return False
+        self._t0 = time.monotonic()
+        self.get_logger().info(f"starting ({len(self.remaining)} cans, {have} subscribers)")
+        return True
 
-        def tick(self):
-            if self._t0 is None:
-                self.ready()
-            if self._t0 is not None:
-                due = int((time.monotonic() - self._t0) / self.dt) - self._steps
-                if due > self.p["max_catchup_steps"]:
-                    self.counters["timer_overruns"] += 1
-                    self._t0 += (due - self.p["max_catchup_steps"]) * self.dt
-                    due = self.p["max_catchup_steps"]
-                for _ in range(max(due, 0)):
-                    self.crowd.step(self.dt, self.remaining)
-                    self._steps += 1
-            stamp = self.get_clock().now().to_msg()
+    def tick(self):
+        if self._t0 is None:
+            self.ready()
+        if self._t0 is not None:
+            due = int((time.monotonic() - self._t0) / self.dt) - self._steps
+            if due > self.p["max_catchup_steps"]:
+                self.counters["timer_overruns"] += 1
+                self._t0 += (due - self.p["max_catchup_steps"]) * self.dt
+                due = self.p["max_catchup_steps"]
+            for _ in range(max(due, 0)):
+                self.crowd.step(self.dt, self.remaining)
+                self._steps += 1
+        stamp = self.get_clock().now().to_msg()
+        for m in self.crowd:
+            msg = PointStamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = "world"
+            msg.point.x, msg.point.y, msg.point.z = (float(v) for v in m.position)
+            self.pub_hand[m.human_id].publish(msg)
+            goal = (m.goal_id or m.carrying, m.phase)
+            if self._last_goal.get(m.human_id) != goal:
+                self._last_goal[m.human_id] = goal
+                g = HumanGoal()
+                g.header.stamp = stamp
+                g.header.frame_id = "world"
+                g.human_id = m.human_id
+                g.goal_id = goal[0]
+                g.phase = int(m.phase)
+                self.pub_goal[m.human_id].publish(g)
+        now = time.monotonic()
+        if now - self._last_diag >= 1.0:
+            self._last_diag = now
+            st = DiagnosticStatus()
+            st.name = "hrc_sim/human"
+            bad = sum(v for k, v in self.counters.items() if k.startswith("rejected."))
+            st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+            st.message = f"{bad} rejected inputs" if bad else "ok"
+            vals = dict(self.counters)
+            vals["rejected_total"] = bad
             for m in self.crowd:
-                msg = PointStamped()
-                msg.header.stamp = stamp
-                msg.header.frame_id = "world"
-                msg.point.x, msg.point.y, msg.point.z = (float(v) for v in m.position)
-                self.pub_hand[m.human_id].publish(msg)
-                goal = (m.goal_id or m.carrying, m.phase)
-                if self._last_goal.get(m.human_id) != goal:
-                    self._last_goal[m.human_id] = goal
-                    g = HumanGoal()
-                    g.header.stamp = stamp
-                    g.header.frame_id = "world"
-                    g.human_id = m.human_id
-                    g.goal_id = goal[0]
-                    g.phase = int(m.phase)
-                    self.pub_goal[m.human_id].publish(g)
-            now = time.monotonic()
-            if now - self._last_diag >= 1.0:
-                self._last_diag = now
-                st = DiagnosticStatus()
-                st.name = "hrc_sim/human"
-                bad = sum(v for k, v in self.counters.items() if k.startswith("rejected."))
-                st.level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
-                st.message = f"{bad} rejected inputs" if bad else "ok"
-                vals = dict(self.counters)
-                vals["rejected_total"] = bad
-                for m in self.crowd:
-                    vals[f"{m.human_id}.phase"] = m.phase_name
-                    vals[f"{m.human_id}.collected"] = len(m.collected)
-                st.values = diag_values(vals)
-                d = DiagnosticArray()
-                d.header.stamp = stamp
-                d.status = [st]
-                self.pub_diag.publish(d)
+                vals[f"{m.human_id}.phase"] = m.phase_name
+                vals[f"{m.human_id}.collected"] = len(m.collected)
+            st.values = key_values(vals)
+            d = DiagnosticArray()
+            d.header.stamp = stamp
+            d.status = [st]
+            self.pub_diag.publish(d)
 
-        def shutdown(self):
-            pass
-
-    return HumanNode()
+    def shutdown(self):
+        pass
 
 
 def main(argv=None):
-    argv = list(sys.argv if argv is None else argv)
-    if help_requested(argv):
-        print_help(NODE, __doc__.split("\n\n")[0], SPEC, TOPICS)
-        return 0
-    from hrc_common.node_runner import run_node
-    return run_node(make_node, argv, name=NODE)
+    return node_main(HumanNode, argv, name=NODE,
+                     help_text=node_help(PACKAGE, NODE, __doc__, SPEC, __file__, TOPICS))
 
 
 if __name__ == "__main__":

@@ -8,11 +8,13 @@ World.set_hand.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+
+from hrc_common.checks import stamp_reason
+from hrc_common.checks import workspace_box as common_workspace_box
 
 
 @dataclass(frozen=True)
@@ -42,17 +44,17 @@ class StampChecker:
         """Accepts (and remembers) a stamp, or says why not. 0 is always accepted."""
         if stamp_s == 0.0:
             return None
-        if not math.isfinite(stamp_s):
-            return InputError("header.stamp", f"{stamp_s!r} is not finite")
         r = self.rules
-        if stamp_s > now_s + r.max_future_s:
+        reason = stamp_reason(stamp_s, now_s, r.max_age_s, r.max_future_s, self.last)
+        if reason == "non_finite":
+            return InputError("header.stamp", f"{stamp_s!r} is not finite")
+        if reason == "future_stamp":
             return InputError("header.stamp", f"{stamp_s - now_s:.3f} s in the future")
-        if stamp_s < now_s - r.max_age_s:
+        if reason == "stale_stamp":
             return InputError("header.stamp", f"{now_s - stamp_s:.3f} s old (stale)")
-        if self.last is not None and stamp_s == self.last:
-            return InputError("header.stamp", "duplicate of the previous message")
-        if self.last is not None and stamp_s < self.last:
-            return InputError("header.stamp",
+        if reason == "out_of_order":
+            return InputError("header.stamp", "duplicate of the previous message"
+                              if stamp_s == self.last else
                               f"out of order ({self.last - stamp_s:.3f} s before the previous)")
         self.last = stamp_s
         return None
@@ -101,16 +103,8 @@ def check_point_derivatives(k: int, n_joints: int, velocities: Sequence[float],
 def workspace_box(scenario, margin: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     """Where a hand may be: the table's footprint grown by `margin`, from the floor to 1.5 m
     above the table top, and every human's start and drop-off point inside it."""
-    c = np.asarray(scenario.table.center, dtype=float)
-    half = np.asarray(scenario.table.size, dtype=float) / 2
-    top = float(scenario.table.top_z)
-    lo = np.array([c[0] - half[0] - margin, c[1] - half[1] - margin, 0.0])
-    hi = np.array([c[0] + half[0] + margin, c[1] + half[1] + margin, top + 1.5])
-    for h in scenario.humans:
-        for p in (h.start, h.dropoff):
-            p = np.asarray(p, dtype=float)
-            lo, hi = np.minimum(lo, p - 0.1), np.maximum(hi, p + 0.1)
-    return lo, hi
+    return common_workspace_box(scenario.table.center, scenario.table.size, margin, 1.5, floor=0.0,
+                                points=[p for h in scenario.humans for p in (h.start, h.dropoff)])
 
 
 def check_hand(point: Sequence[float], frame_id: str, box) -> InputError | None:

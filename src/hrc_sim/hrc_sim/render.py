@@ -108,9 +108,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         scenario = load_scenario(args.scenario or header.get("scenario_source")
                                  or header.get("scenario") or "default")
     else:
-        from hrc_sim.episode import run_episode
+        from hrc_sim.world_episode import run_world_episode
         scenario = load_scenario(args.scenario or "default")
-        states = run_episode(scenario, seed=args.seed, trace_rate_hz=max(args.fps, 1.0)).trace
+        states = run_world_episode(scenario, seed=args.seed, trace_rate_hz=max(args.fps, 1.0)).trace
     if not states:
         print(f"render_episode: no states in {args.trace}", file=sys.stderr)
         return 1

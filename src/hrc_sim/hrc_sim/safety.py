@@ -61,7 +61,7 @@ class SafetyParams:
 
 
 @dataclass
-class Decision:
+class MonitorDecision:
     """What the monitor decided this step."""
     scale: float                 # speed scale to apply now
     target: float                # where the scale is heading
@@ -101,7 +101,7 @@ class SafetyMonitor:
         self.target = 1.0
         self.state = FREE
         self.interventions = {"speed_reduction": 0, "protective_stop": 0, "resume": 0}
-        self.last: Decision | None = None
+        self.last: MonitorDecision | None = None
 
     # -- the formula ---------------------------------------------------------------------
     def geometry(self, q, vn):
@@ -163,7 +163,7 @@ class SafetyMonitor:
 
     # -- the state machine ---------------------------------------------------------------
     def update(self, q, qdot, vn, hands, hand_ids, dt, hand_velocities=None,
-               hand_ages=None, geometry=None) -> Decision:
+               hand_ages=None, geometry=None) -> MonitorDecision:
         """One step: the scale to apply for the next dt and the transition (if any).
 
         vn is the commanded (unscaled) joint velocity; with no commanded motion and the arm
@@ -174,12 +174,12 @@ class SafetyMonitor:
         if not self.params.enabled or len(hand_ids) == 0:
             self.scale = self.target = 1.0
             self.state = FREE
-            self.last = Decision(1.0, 1.0, FREE, None, math.inf, 0.0, "")
+            self.last = MonitorDecision(1.0, 1.0, FREE, None, math.inf, 0.0, "")
             return self.last
         idle = not np.any(vn) and not np.any(np.abs(qdot) > 1e-9)
         if idle:  # nothing commanded, arm at rest: no intervention starts or ends
 
-            self.last = Decision(self.scale, self.target, self.state, None, math.nan, 0.0, "")
+            self.last = MonitorDecision(self.scale, self.target, self.state, None, math.nan, 0.0, "")
             return self.last
         geo = geometry if geometry is not None else self.geometry(q, vn)
         c, b, a, d = self.terms_from(*geo, vn, hands, hand_velocities, hand_ages)
@@ -219,6 +219,6 @@ class SafetyMonitor:
         sep = float(d.min())
         req = float(c[m_idx, l_idx] + b[m_idx, l_idx] * self.scale
                     + a[m_idx, l_idx] * self.scale ** 2)
-        self.last = Decision(self.scale, self.target, self.state, transition, sep, req,
+        self.last = MonitorDecision(self.scale, self.target, self.state, transition, sep, req,
                              str(hand_ids[m_idx]))
         return self.last

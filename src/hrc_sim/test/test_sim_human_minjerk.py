@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hrc_prm.scenario import load_scenario
-from hrc_sim.episode import run_episode
+from hrc_sim.world_episode import run_world_episode
 from hrc_sim.human import REACH, HumanModel, HumanParams
 
 GOALS = {"a": (1.0, 0.0, 0.8)}
@@ -54,8 +54,8 @@ def test_curved_reaches_leave_the_straight_line_and_hesitant_ones_double_back():
 
 def test_minjerk_humans_clear_the_table_in_the_same_order_as_straight_ones():
     s = load_scenario("default")
-    a = run_episode(s, seed=2, human_params=HumanParams(speed=1.0))
-    b = run_episode(s, seed=2, human_params=HumanParams(speed=1.0, motion="minjerk",
+    a = run_world_episode(s, seed=2, human_params=HumanParams(speed=1.0))
+    b = run_world_episode(s, seed=2, human_params=HumanParams(speed=1.0, motion="minjerk",
                                                         curvature=0.3, hesitate_prob=0.3))
     assert a.summary["done"] and b.summary["done"]
     assert [t["id"] for t in a.summary["taken"]] == [t["id"] for t in b.summary["taken"]]

@@ -5,14 +5,14 @@ import imageio.v2 as imageio
 import numpy as np
 
 from hrc_prm.scenario import load_scenario
-from hrc_sim.episode import run_episode
+from hrc_sim.world_episode import run_world_episode
 from hrc_sim.render import main, read_trace, render_states, write_video
 from hrc_sim.world import World
 
 
 def test_trace_renders_to_gif_and_mp4(tmp_path):
     s = load_scenario("default")
-    ep = run_episode(s, seed=0, max_time=1.0, trace_rate_hz=10)
+    ep = run_world_episode(s, seed=0, max_time=1.0, trace_rate_hz=10)
     assert 10 <= len(ep.trace) <= 13
     trace = tmp_path / "trace.jsonl"
     trace.write_text(json.dumps({"scenario": "default"}) + "\n"
@@ -32,7 +32,7 @@ def test_trace_renders_to_gif_and_mp4(tmp_path):
 
 def test_cli_writes_a_frame_from_a_trace(tmp_path):
     s = load_scenario("default")
-    ep = run_episode(s, seed=1, max_time=0.5, trace_rate_hz=10)
+    ep = run_world_episode(s, seed=1, max_time=0.5, trace_rate_hz=10)
     trace = tmp_path / "trace.jsonl"
     trace.write_text("".join(json.dumps(t) + "\n" for t in ep.trace))
     png = tmp_path / "f.png"

@@ -6,7 +6,7 @@ import pytest
 
 from hrc_prm.robot import JOINT_NAMES, RobotModel
 from hrc_prm.scenario import can_grasp_point, load_scenario
-from hrc_sim.episode import run_episode
+from hrc_sim.world_episode import run_world_episode
 from hrc_sim.human import HumanParams
 from hrc_sim.retreat import RetreatParams
 from hrc_sim.trajectory import TrajectoryError
@@ -238,9 +238,9 @@ def test_arm_into_a_can_it_is_not_grasping_is_a_contact_event(scenario, world):
 
 
 def test_human_alone_clears_the_default_table_and_same_seed_same_episode(scenario):
-    a = run_episode(scenario, seed=5, human_params=FAST, trace_rate_hz=10)
-    b = run_episode(scenario, seed=5, human_params=FAST, trace_rate_hz=10)
-    c = run_episode(scenario, seed=6, human_params=FAST, trace_rate_hz=10)
+    a = run_world_episode(scenario, seed=5, human_params=FAST, trace_rate_hz=10)
+    b = run_world_episode(scenario, seed=5, human_params=FAST, trace_rate_hz=10)
+    c = run_world_episode(scenario, seed=6, human_params=FAST, trace_rate_hz=10)
     assert a.summary["done"] and a.summary["cans_by_agent"] == {"robot": 0, "human": 6}
     assert a.summary == b.summary and a.trace == b.trace
     assert [t["id"] for t in a.summary["taken"]] != [t["id"] for t in c.summary["taken"]] \
@@ -250,7 +250,7 @@ def test_human_alone_clears_the_default_table_and_same_seed_same_episode(scenari
 
 def test_the_order_of_cans_depends_on_the_seed_not_on_dt_or_noise(scenario):
     def order(dt, noise):
-        ep = run_episode(scenario, seed=4, world_params=WorldParams(dt=dt),
+        ep = run_world_episode(scenario, seed=4, world_params=WorldParams(dt=dt),
                          human_params=HumanParams(speed=1.5, noise=noise, linger=0.2))
         return [t["id"] for t in ep.summary["taken"]], ep.summary["completion_time_s"]
     base, t_base = order(0.01, 0.01)
@@ -262,7 +262,7 @@ def test_the_order_of_cans_depends_on_the_seed_not_on_dt_or_noise(scenario):
 
 def test_two_humans_share_the_table():
     s = load_scenario("two_humans")
-    ep = run_episode(s, seed=1, human_params=FAST)
+    ep = run_world_episode(s, seed=1, human_params=FAST)
     assert ep.summary["done"]
     by = ep.summary["cans_by_agent"]
     assert sum(by.values()) == len(s.cans) and by["robot"] == 0

@@ -2,8 +2,8 @@
 
 from .belief import ParticleBelief
 from .model import Model
-from .runner import EpisodeResult, run_episode
+from .runner import PomdpEpisode, run_pomdp_episode
 from .solver import Despot, DespotConfig, SearchResult, SearchStats
 
 __all__ = ['Model', 'Despot', 'DespotConfig', 'SearchResult', 'SearchStats',
-           'ParticleBelief', 'run_episode', 'EpisodeResult']
+           'ParticleBelief', 'run_pomdp_episode', 'PomdpEpisode']

@@ -19,7 +19,7 @@ from .solver import Despot, DespotConfig
 
 
 @dataclass
-class EpisodeResult:
+class PomdpEpisode:
     discounted_return: float = 0.0
     undiscounted_return: float = 0.0
     steps: int = 0
@@ -33,16 +33,16 @@ class EpisodeResult:
     depletions: int = 0
 
 
-def run_episode(model: Model, config: DespotConfig, seed: int, *,
+def run_pomdp_episode(model: Model, config: DespotConfig, seed: int, *,
                 time_per_step: float | None = None, trials_per_step: int | None = None,
-                max_steps: int = 90, num_particles: int = 2000) -> EpisodeResult:
+                max_steps: int = 90, num_particles: int = 2000) -> PomdpEpisode:
     """One episode of at most ``max_steps`` steps with a fresh belief."""
     world_rng, belief_rng, plan_rng = [np.random.default_rng(s)
                                        for s in np.random.SeedSequence(seed).spawn(3)]
     state = model.initial_belief(world_rng, 1)
     belief = ParticleBelief.from_prior(model, belief_rng, num_particles)
     solver = Despot(model, config)
-    out = EpisodeResult()
+    out = PomdpEpisode()
     gamma = model.discount
     disc = 1.0
     for _ in range(max_steps):

@@ -26,6 +26,7 @@ from __future__ import annotations
 import gc
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -100,9 +101,12 @@ class Despot:
     (``self.v_*`` / ``self.q_*`` lists) for inspection and tests.
     """
 
-    def __init__(self, model: Model, config: DespotConfig | None = None):
+    def __init__(self, model: Model, config: DespotConfig | None = None, *,
+                 clock: Callable[[], float] = time.perf_counter):
         self.model = model
         self.config = config or DespotConfig()
+        #: the time source of the budget (seconds); tests inject a deterministic one
+        self.clock = clock
         self.actions = np.asarray(list(model.legal_actions(None)), dtype=np.int64)
         if self.actions.size == 0:
             raise ValueError('model has no legal actions')
@@ -123,7 +127,7 @@ class Despot:
                start_time: float | None = None) -> SearchResult:
         """Plan from a belief given as particles (first axis) and optional weights.
 
-        Budget: ``time_budget`` seconds of wall time (time.perf_counter,
+        Budget: ``time_budget`` seconds of ``self.clock`` (time.perf_counter,
         counted from ``start_time`` or from the call, and covering
         everything: scenario sampling, root bounds and trials) and/or
         ``max_trials`` trials; with neither the search runs until the root
@@ -131,7 +135,7 @@ class Despot:
         policy's action.  Trials stop early when the next expansion is
         predicted not to fit in the remaining time.
         """
-        t0 = time.perf_counter() if start_time is None else start_time
+        t0 = self.clock() if start_time is None else start_time
         gc_was_enabled = gc.isenabled()
         if self.config.disable_gc:
             gc.disable()
@@ -169,7 +173,7 @@ class Despot:
             default_actions = self.model.default_action(root_states, 0, np.zeros(K, np.int64))
         root_default = int(np.bincount(np.asarray(default_actions, dtype=np.int64)).argmax())
         stats.root_default_value = float(lower0[0])
-        stats.init_time_s = time.perf_counter() - t0
+        stats.init_time_s = self.clock() - t0
 
         action = None
         if self.actions.size == 1:
@@ -184,7 +188,7 @@ class Despot:
         stats.root_upper = self.v_U[0]
         stats.root_lower_reg = self.v_l[0]
         stats.root_upper_reg = self.v_u[0]
-        stats.elapsed_s = time.perf_counter() - t0
+        stats.elapsed_s = self.clock() - t0
         return SearchResult(action, stats)
 
     def _reset_tree(self):
@@ -473,7 +477,7 @@ class Despot:
         v_u, v_l, v_w, v_q0, v_depth = self.v_u, self.v_l, self.v_weight, self.v_q0, self.v_depth
         q_u, q_children, q_parent, q_lazy = self.q_u, self.q_children, self.q_parent, self.q_lazy
         A = self.actions.size
-        perf = time.perf_counter
+        perf = self.clock
         deadline = None if time_budget is None else t0 + time_budget
         expand_cost = 0.0     # running mean duration of one expansion
         n_exp = 0

@@ -6,15 +6,20 @@ arm, every human and the set of remaining cans for all scenarios, in one compile
 
 State (one float64 row per scenario, see `StateLayout`): the arm's place on the roadmap
 (it last left node u for node v and has covered the fraction s of that edge; u == v, s == 0
-at a node), per human the hand position, the hidden goal (a can index), a phase (reach,
-grasp, carry, idle, as in hrc_sim's human) and a phase timer, then one 0/1 flag per can
-still on the table, and the step count.
+at a node), per human the hand position, the hidden goal (a can index), a `Phase` and a
+phase timer, then one 0/1 flag per can still on the table, and the step count.
 
 Actions: 0 .. G-1 "move one control step toward can g along the cached roadmap path" (the
 paper's "choose a goal and move toward it"), G is SB, the sudden brake that keeps the arm
 still. Moving toward a can that is gone brakes (and pays R_SB), so the search learns to avoid
 it. Observations (noise-free, as in the paper): the end-effector position and every hand
 position on a grid, plus which cans remain, hashed to one int64 code.
+
+The model's behaviour is its parameters (`ModelParams`) and its decision rules
+(`DecisionRules`), fixed at construction. The rules default to the shipped ones, and the
+parameters to the shipped values but for the scenario's distances and hand radius (which
+hrc_planner.config.model_params takes from the scenario): `HrcModel(arrays, starts,
+dropoffs, model_params(cfg, scenario))` is the model the planner node and the runner use.
 """
 from __future__ import annotations
 
@@ -24,8 +29,17 @@ import numpy as np
 
 from hrc_planner.pomdp import kernels
 from hrc_planner.pomdp import rng as prng
+from hrc_planner.pomdp.decision_rules import DecisionRules
+from hrc_planner.pomdp.kernels import Phase
 
-REACH, GRASP, CARRY, IDLE = 0, 1, 2, 3
+# Roadmap hops the arm may take in one control step: a full-speed step crosses a few short
+# edges at most, and the bound keeps a step's cost fixed.
+MAX_HOPS = 8
+# Uniforms per hand and step drawn from a scenario's random number: 6 for the hand's noise
+# (3 Box-Muller pairs), 1 for a new goal, 1 unused.
+DRAWS_PER_HAND = 8
+# Seed of the observation hash's multipliers: fixed, so a state's code is the same in every run.
+OBS_HASH_SEED = 0x0B5
 
 
 @dataclass(frozen=True)
@@ -45,6 +59,7 @@ class HumanMotion:
     noise: float = 0.01       # m / sqrt(s), per axis
     linger: float = 0.4       # s at the can
     drop_pause: float = 0.2   # s at the drop-off
+    dropoff_tolerance: float = 0.02  # m: a hand this near its drop-off is there (as hrc_sim's)
 
 
 @dataclass(frozen=True)
@@ -58,6 +73,15 @@ class ModelParams:
     hand_radius: float = 0.05     # m
     obs_grid: float = 0.05        # m, observation cell size
     contact_margin: float = 0.02  # m: clearance below this counts as touching the hand
+    # The shield (kernels.step): no move within D_hum + shield_band of a hand, a margin so
+    # that the arm stands before the hand is within D_hum, not at it ...
+    shield_band: float = 0.03     # m
+    # ... unless braking would leave the hand within contact_margin + touch_margin of the
+    # standing arm: the hand is about to touch it, and moving may avoid the contact.
+    touch_margin: float = 0.03    # m
+    # Metres of arm motion per radian of the fastest joint, a bound above the UR5e's reach:
+    # the stopping rule's cheap pre-test, which picks the rows whose brake path is simulated.
+    reach_per_radian: float = 1.2  # m / rad
     rewards: Rewards = field(default_factory=Rewards)
     human: HumanMotion = field(default_factory=HumanMotion)
 
@@ -91,6 +115,17 @@ class StateLayout:
     @property
     def cans(self) -> slice:
         return slice(self.cans0, self.cans0 + self.n_cans)
+
+    def hands0(self) -> np.ndarray:
+        """(H,) int64: each human's first column (its hand's x)."""
+        return np.array([self.HUMAN0 + self.PER_HUMAN * h for h in range(self.n_humans)],
+                        dtype=np.int64)
+
+    def kernel_cols(self) -> np.ndarray:
+        """The columns as the compiled kernels take them (a kernels.STATE_COLS record)."""
+        return kernels.record(kernels.STATE_COLS, u=self.U, v=self.V, s=self.S,
+                              speed=self.SPEED, heading=self.HEADING, cans0=self.cans0,
+                              n_cans=self.n_cans, step=self.step_col)
 
 
 class RoadmapArrays:
@@ -138,6 +173,22 @@ class RoadmapArrays:
         return cls(roadmap.nodes, roadmap.ee, roadmap.dist, roadmap.next_hop, roadmap.goal_nodes,
                    points, robot.velocity_limits, a, b, r, clearance, robot.acceleration_limits,
                    home=home_row(roadmap.indptr, roadmap.indices, roadmap.weights, roadmap.start_node))
+
+    def capsule_clearance(self, points, hand_radius):
+        """(N,) clearance (m) of the arm at every roadmap node to the nearest of `points`
+        (M, 3), hands of radius hand_radius: the exact capsule distance.
+
+        The model's step measures the same clearance on the covering spheres instead
+        (capsule_spheres), which is cheaper per scenario and errs on the safe side by at most
+        (sqrt(2) - 1) r; this is the reference, and what a whole-roadmap query
+        (predict_then_act's blocked nodes) needs.
+        """
+        d = np.full(len(self.nodes), np.inf)
+        for pnt in np.asarray(points, dtype=np.float64).reshape(-1, 3):
+            p = np.broadcast_to(pnt, (len(self.nodes), 1, 3))
+            d = np.minimum(d, (_point_segment_distance(p, self.cap_a, self.cap_b)
+                               - self.cap_r[None, :]).min(axis=1))
+        return d - hand_radius
 
     def edge_time(self, u, v):
         """Seconds to traverse edge u -> v with every joint at most at its speed limit."""
@@ -206,40 +257,22 @@ def _point_segment_distance(p, a, b):
 
 
 class HrcModel:
-    """The HRC POMDP on DESPOT's batched model interface (see hrc_planner.despot.model)."""
+    """The HRC POMDP on DESPOT's batched model interface (see hrc_planner.despot.model).
+
+    `rules` are DESPOT's decision rules (DecisionRules; the model uses all but the solver's
+    default_fallback): the model's arm obeys the planner's reactive shield with them, so the
+    search plans with the dynamics that are executed instead of races the shield would stop,
+    and the leaf value follows them. Everything the compiled kernels need is built here once;
+    the model holds no state between calls.
+    """
 
     batched_actions = True
     obs_probability = None
 
     def __init__(self, roadmap: RoadmapArrays, human_starts, human_dropoffs,
-                 params: ModelParams | None = None, max_hops: int = 8,
-                 leaf_value: str = "race", shield: bool = False,
-                 lost_race_waits: bool = True, shield_relative: bool = False,
-                 shield_band_escape: bool = True, commit_heading: bool = False,
-                 shield_stopping: bool = False, stopping_margin: float = 0.0):
+                 params: ModelParams | None = None, rules: DecisionRules = DecisionRules()):
         self.rm = roadmap
-        # The shield's approach test: False, a move that ends nearer a hand than the arm is
-        # now; True, nearer than braking would leave it (see kernels.step).
-        self.shield_relative = shield_relative
-        # With shield_relative: may an arm just outside D_hum back away from a hand (True),
-        # or does it stand (False: fewer moves next to a hand, fewer separation violations)?
-        self.shield_band_escape = shield_band_escape
-        # The leaf value's plan first finishes the can the arm heads for (the can of the
-        # action that led to the leaf), then goes nearest-first. Without it every root move
-        # leads to the same nearest-first plan and the root's values differ by noise alone.
-        self.commit_heading = commit_heading
-        # The shield also blocks a move from whose new speed the brake would pass within D_hum
-        # of a hand (kernels._cannot_stop).
-        self.shield_stopping = shield_stopping
-        # Metres added to D_hum in that test: the world's arm stops later than the model's
-        # (it tracks the commanded stop from where it really is, off the roadmap edge).
-        self.stopping_margin = stopping_margin
-        # With shield=True the model's arm obeys the same reactive shield the planner applies
-        # to its decisions (see kernels.step), so the search plans with the dynamics that are
-        # executed instead of races the shield would stop.
-        self.shield = shield
-        self.lost_race_waits = lost_race_waits
-        self.last_blocked = np.zeros(0, dtype=bool)
+        self.rules = rules
         self.p = params or ModelParams()
         self.discount = self.p.discount
         self.n_cans = roadmap.n_cans
@@ -254,10 +287,7 @@ class HrcModel:
         L = self.layout
         self._hand_cols = np.array([c for h in range(self.n_humans)
                                     for c in range(L.hand(h).start, L.hand(h).stop)], dtype=np.int64)
-        self._human_cols = np.array([L.HUMAN0 + L.PER_HUMAN * h for h in range(self.n_humans)],
-                                    dtype=np.int64)
-        self._step_cols = np.array([L.U, L.V, L.S, L.SPEED, L.HEADING, L.cans0, L.step_col],
-                                   dtype=np.int64)
+        self._human_cols = L.hands0()
         self._goal_cols = np.array([L.goal(h) for h in range(self.n_humans)], dtype=np.int64)
         self._phase_cols = np.array([L.phase(h) for h in range(self.n_humans)], dtype=np.int64)
         # Path speed change per step, as a fraction of the speed limit: the joint acceleration
@@ -265,23 +295,52 @@ class HrcModel:
         self.accel_per_step = float(np.min(roadmap.amax / roadmap.vmax) * self.p.dt)
         # Steps of a brake from full speed (the stopping test's horizon).
         self._stop_steps = int(np.ceil(1.0 / self.accel_per_step - 1e-9))
-        self.max_hops = max_hops
         # Fewest steps between two different goals (for the upper bound's later cans).
         gt = roadmap.time_to_goal[:self.n_cans][:, roadmap.goal_nodes[:self.n_cans]]
         off = gt[~np.eye(self.n_cans, dtype=bool)] if self.n_cans > 1 else np.array([np.inf])
         finite = off[np.isfinite(off)]
         self.min_goal_gap_steps = max(1, int(np.floor(finite.min() / self.p.dt))) if finite.size else 1
-        self._belief_source = None
-        # Leaf values: "race" evaluates the rollout policy analytically (see race_value);
-        # "rollout" leaves the solver to simulate default_action step by step.
-        if leaf_value not in ("race", "rollout"):
-            raise ValueError(f"leaf_value must be 'race' or 'rollout', got {leaf_value!r}")
-        self.lower_bound = self.leaf_lower_bound if leaf_value == "race" else None
         # Steps from each can's grasp node to every other can along the cached paths.
         self.goal_to_goal_steps = np.ascontiguousarray(np.ceil(gt.T / self.p.dt - 1e-9))  # [from, to]
         self._time_to_cans = np.ascontiguousarray(roadmap.time_to_goal[:self.n_cans])
         width = 3 * (1 + self.n_humans) + self.n_cans
-        self._obs_mult = np.random.default_rng(0x0B5).integers(1, 2**62, size=width, dtype=np.int64) | 1
+        self._obs_mult = (np.random.default_rng(OBS_HASH_SEED).integers(1, 2**62, size=width,
+                                                                         dtype=np.int64) | 1)
+        # What the compiled kernels take, built once (kernels' module docstring).
+        self._cols = L.kernel_cols()
+        rm = roadmap
+        self._tables = kernels.StepTables(
+            nodes=rm.nodes, vmax=rm.vmax, dist=rm.dist, next_hop=rm.next_hop,
+            goal_nodes=rm.goal_nodes, node_goal=rm.node_goal, ee=rm.ee, sphere_c=rm.sphere_c,
+            sphere_r=rm.sphere_r, clearance=rm.clearance, goal_points=rm.goal_points,
+            dropoffs=self.dropoffs, obs_mult=self._obs_mult)
+        self._step_params = self._kernel_step_params()
+        self._race_params = self._kernel_race_params()
+
+    def _kernel_step_params(self) -> np.ndarray:
+        p, r, hm, rules = self.p, self.p.rewards, self.p.human, self.rules
+        return kernels.record(
+            kernels.STEP_PARAMS, dt=p.dt, dv=self.accel_per_step, stop_steps=self._stop_steps,
+            max_hops=MAX_HOPS, home_action=-1 if self.home_action is None else self.home_action,
+            r_goal=r.goal, r_obs=r.obstacle, r_hum=r.human, r_sb=r.brake, r_t=r.time,
+            d_g=p.d_g, d_obs=p.d_obs, d_hum=p.d_hum, d_far=p.d_far, hand_radius=p.hand_radius,
+            contact_margin=p.contact_margin, shield_band=p.shield_band,
+            touch_margin=p.touch_margin, reach_per_radian=p.reach_per_radian,
+            stop_d_hum=p.d_hum + rules.stopping_margin, vmax_max=np.max(self.rm.vmax),
+            stride=hm.speed * p.dt, linger=hm.linger, drop_pause=hm.drop_pause,
+            dropoff_tolerance=hm.dropoff_tolerance, obs_grid=p.obs_grid,
+            shield_relative=rules.shield_relative, shield_band_escape=rules.shield_band_escape,
+            shield_stopping=rules.shield_stopping)
+
+    def _kernel_race_params(self) -> np.ndarray:
+        p, hm = self.p, self.p.human
+        # A race the arm loses leaves it next to the hand, which the shield does not let it
+        # move near: it goes on only when the hand has lingered and carried its can D_far away.
+        hold_steps = np.ceil(hm.linger / p.dt) + np.ceil(p.d_far / (hm.speed * p.dt))
+        return kernels.record(
+            kernels.RACE_PARAMS, commit_heading=self.rules.commit_heading, d_g=p.d_g,
+            stride=hm.speed * p.dt, hold_steps=hold_steps, discount=self.discount,
+            r_goal=p.rewards.goal, r_t=p.rewards.time)
 
     # -- state helpers ---------------------------------------------------------------------
     def arm_position(self, states):
@@ -306,8 +365,9 @@ class HrcModel:
         return self._clearance(states, self._human_cols)
 
     def _clearance(self, states, human_cols):
+        """On the covering spheres (capsule_spheres; RoadmapArrays.capsule_clearance is exact)."""
         return kernels.hand_clearance(np.ascontiguousarray(states, dtype=np.float64),
-                                      self._step_cols, human_cols, self.rm.sphere_c,
+                                      self._cols, human_cols, self.rm.sphere_c,
                                       self.rm.sphere_r, self.p.hand_radius)
 
     def remaining(self, states):
@@ -319,39 +379,28 @@ class HrcModel:
 
         The arm moves one control step toward the can (or home) of `action`, or brakes (SB, or
         a can that is gone: R_SB); then the hands move (hrc_sim's human model, noise from
-        `randoms`). With `shield` the model's arm obeys the planner's reactive shield (a
-        blocked move is executed as SB; `last_blocked` says which rows). Rewards: R_t, R_goal
-        for a can the arm takes, R_hum for a moving arm within D_hum of a hand or a hand
-        touching the standing arm, R_obs within D_obs of the table or a can. The rules in
-        detail: kernels.step, their one implementation.
+        `randoms`). The model's arm obeys the planner's reactive shield: a blocked move is
+        executed as SB (step_blocked says which rows). Rewards: R_t, R_goal for a can the arm
+        takes, R_hum for a moving arm within D_hum of a hand or a hand touching the standing
+        arm, R_obs within D_obs of the table or a can. The rules in detail: kernels.step,
+        their one implementation.
         """
+        next_states, rewards, obs, terminal, _ = self.step_blocked(states, action, randoms)
+        return next_states, rewards, obs, terminal
+
+    def step_blocked(self, states, action, randoms):
+        """`step`, and (K,) bool: the rows whose move the shield executed as SB."""
         k = len(states)
         act = np.ascontiguousarray(np.broadcast_to(np.asarray(action, dtype=np.int64), (k,)))
         h = self.n_humans
         if h:
-            draws = prng.uniforms(randoms, 8 * h).reshape(k, h, 8)
+            draws = prng.uniforms(randoms, DRAWS_PER_HAND * h).reshape(k, h, DRAWS_PER_HAND)
             noise = prng.normals(draws[:, :, :6]) * (self.p.human.noise * np.sqrt(self.p.dt))
             picks = np.ascontiguousarray(draws[:, :, 6])
         else:
             noise, picks = np.zeros((k, 0, 3)), np.zeros((k, 0))
-        rm = self.rm
-        s2, rewards, obs, terminal, self.last_blocked = kernels.step(
-            np.ascontiguousarray(states, dtype=np.float64), act, noise, picks, self._step_cols,
-            self._human_cols, self.n_cans, -1 if self.home_action is None else self.home_action,
-            self.max_hops, self._stop_steps, rm.nodes, rm.vmax, rm.dist, rm.next_hop,
-            rm.goal_nodes, rm.node_goal, rm.ee, rm.sphere_c, rm.sphere_r, rm.clearance,
-            rm.goal_points, self.dropoffs, self._obs_mult, self._step_params(), self.shield,
-            self.shield_relative, self.shield_band_escape, self.shield_stopping)
-        return s2, rewards, obs, terminal
-
-    def _step_params(self):
-        """The scalars of kernels.step, in its P_* order (built per call: the shield's
-        settings are attributes the planner and the experiments may change)."""
-        p, r = self.p, self.p.rewards
-        return np.array([p.dt, self.accel_per_step, r.goal, r.obstacle, r.human, r.brake, r.time,
-                         p.d_g, p.d_obs, p.d_hum, p.d_far, p.hand_radius, p.contact_margin,
-                         p.d_hum + self.stopping_margin, p.human.speed * p.dt, p.human.linger,
-                         p.human.drop_pause, p.obs_grid, float(np.max(self.rm.vmax))])
+        return kernels.step(np.ascontiguousarray(states, dtype=np.float64), act, noise, picks,
+                            self._cols, self._human_cols, self._tables, self._step_params)
 
     def warm_up(self) -> float:
         """Compile (or load from numba's cache) every kernel the search uses, by stepping a
@@ -367,7 +416,7 @@ class HrcModel:
         x[:, L.cans] = 1.0
         for h in range(self.n_humans):
             x[:, L.hand(h)] = self.starts[h]
-        self.shield_filter(x, np.zeros(2, dtype=np.int64))   # the step, shield on
+        self.shield_filter(x, np.zeros(2, dtype=np.int64))   # the step
         self.observe(x)
         self.leaf_lower_bound(x)
         self.upper_bound(x)
@@ -375,26 +424,19 @@ class HrcModel:
         return time.perf_counter() - t0
 
     def shield_filter(self, states, actions):
-        """The actions the shield lets through (each blocked move becomes SB), judged with
-        the hands moving as the model expects them to (noise-free draws)."""
+        """The actions the shield lets through (each blocked move becomes SB), judged on one
+        fixed draw of the hands' motion (random numbers 0.5), so the verdict is reproducible."""
         actions = np.broadcast_to(np.asarray(actions, dtype=np.int64), (len(states),)).copy()
         if self.n_humans == 0:
             return actions
-        saved = self.shield
-        self.shield = True
-        try:
-            self.step(states, actions, np.full(len(states), 0.5))
-            blocked = self.last_blocked.copy()
-        finally:
-            self.shield = saved
+        blocked = self.step_blocked(states, actions, np.full(len(states), 0.5))[4]
         actions[blocked] = self.brake_action
         return actions
 
     def observe(self, states):
         """Grid cells of the end effector and every hand, and the remaining cans, as one code."""
-        return kernels.observe(np.ascontiguousarray(states, dtype=np.float64), self._step_cols,
-                               self._human_cols, self.n_cans, self.rm.ee, self._obs_mult,
-                               self.p.obs_grid)
+        return kernels.observe(np.ascontiguousarray(states, dtype=np.float64), self._cols,
+                               self._human_cols, self.rm.ee, self._obs_mult, self.p.obs_grid)
 
     # -- bounds and default policy ---------------------------------------------------------
     def steps_to_goals(self, states):
@@ -475,43 +517,38 @@ class HrcModel:
             value = value + np.where(danger, self.p.rewards.human, 0.0)
         return value
 
+    lower_bound = leaf_lower_bound   # DESPOT's leaf value: no simulated rollouts
+
     def race_value(self, states, cans_ahead: int = 4):
         """Value of the rollout policy's plan, computed instead of simulated.
 
         The arm visits the remaining cans nearest-first along the roadmap (a plan that uses
-        only observed quantities); with `commit_heading` it first finishes the can it heads
-        for. Each human races for its current goal in a straight line at its model speed;
-        a can the human reaches first is lost to the arm, which then goes on
-        from that can's grasp node. The first `cans_ahead` cans of the plan are counted, with
-        R_t for every step until the last of them. Interactions near the hand are left to the
-        tree, which simulates them step by step, so this is an estimate of the rollout value,
-        not a strict bound; it costs one pass over the plan's cans instead of a rollout.
+        only observed quantities); with the rule commit_heading it first finishes the can it
+        heads for. Each human races for its current goal in a straight line at its model speed;
+        a can the human reaches first is lost to the arm, which waits until the hand has
+        lingered and carried its can D_far away (the shield does not let it move near the hand)
+        and then goes on from that can's grasp node. The first `cans_ahead` cans of the plan
+        are counted, with R_t for every step until the last of them. Interactions near the
+        hand are left to the tree, which simulates them step by step, so this is an estimate
+        of the rollout value, not a strict bound; it costs one pass over the plan's cans
+        instead of a rollout.
         """
-        L = self.layout
-        hp = self.p.human
-        # A race the arm loses leaves it next to the hand, which the shield does not let it
-        # move near: it goes on only when the hand has lingered and carried its can D_far away.
-        hold_steps = (np.ceil(hp.linger / self.p.dt) + np.ceil(self.p.d_far / (hp.speed * self.p.dt))
-                      if self.lost_race_waits else 0.0)
         k = len(states)
         goals = states[:, self._goal_cols].astype(np.int64).reshape(k, self.n_humans)
-        reaching = (states[:, self._phase_cols].reshape(k, self.n_humans) == REACH) & (goals >= 0)
+        # int(): numpy compares an array with a plain int several microseconds faster
+        reaching = ((states[:, self._phase_cols].reshape(k, self.n_humans) == int(Phase.REACH))
+                    & (goals >= 0))
         hands = np.ascontiguousarray(states[:, self._hand_cols].reshape(k, self.n_humans, 3))
         return kernels.race_value(
             self.arrival_steps(states), np.ascontiguousarray(self.remaining(states)),
-            states[:, L.HEADING].astype(np.int64), self.commit_heading, goals, reaching, hands,
-            self.rm.goal_points, self.goal_to_goal_steps, self.p.d_g, hp.speed * self.p.dt,
-            float(hold_steps), self.discount, self.p.rewards.goal, self.p.rewards.time, cans_ahead)
+            states[:, self.layout.HEADING].astype(np.int64), goals, reaching, hands,
+            self.rm.goal_points, self.goal_to_goal_steps, self._race_params, cans_ahead)
 
     # -- belief ----------------------------------------------------------------------------
-    def set_belief_source(self, source):
-        """`source(rng, n) -> (n, D)` particles; the planner sets it every control step."""
-        self._belief_source = source
-
     def initial_belief(self, rng, n):
-        if self._belief_source is None:
-            raise RuntimeError("HrcModel.initial_belief: no belief source set (call make_particles)")
-        return self._belief_source(rng, n)
+        """The model has no prior of its own: the planner draws particles from what it
+        observes (make_particles) and hands them to the search."""
+        raise NotImplementedError("HrcModel: draw the particles with make_particles")
 
     def legal_actions(self, state=None):
         return range(self.num_actions)
@@ -523,7 +560,8 @@ class HrcModel:
                        speed=0.0, heading=-1):
         """n particles: the observed arm (roadmap place, path speed fraction, the can it was
         heading for), hands and cans; each hand's hidden goal drawn from its goal belief
-        (probabilities over can indices, zero for cans that are gone)."""
+        (probabilities over can indices, zero for cans that are gone); `phases`, one Phase
+        per hand (default: reaching)."""
         L = self.layout
         x = np.zeros((n, L.width))
         x[:, L.U], x[:, L.V], x[:, L.S] = arm_uvs
@@ -538,12 +576,12 @@ class HrcModel:
                 probs = rem.astype(np.float64)
             if probs.sum() <= 0:
                 x[:, L.goal(h)] = -1
-                x[:, L.phase(h)] = IDLE
+                x[:, L.phase(h)] = Phase.IDLE
                 continue
             x[:, L.goal(h)] = rng.choice(self.n_cans, size=n, p=probs / probs.sum())
-            phase = REACH if phases is None else phases[h]
+            phase = Phase.REACH if phases is None else phases[h]
             x[:, L.phase(h)] = phase
-            if phase == GRASP:
+            if phase == Phase.GRASP:
                 # Resting at a can: it is that can, about to be taken.
                 d = np.linalg.norm(self.rm.goal_points - np.asarray(hands[h], float), axis=1)
                 x[:, L.goal(h)] = int(np.argmin(np.where(rem, d, np.inf)))

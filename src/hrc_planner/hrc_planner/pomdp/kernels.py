@@ -3,17 +3,120 @@
 A DESPOT trial steps a few hundred scenario rows at a time, through a handful of roadmap
 hops each; as numpy expressions over (rows, hops) that cost tens of small array operations
 per call, and the search spent most of its time in that overhead (cProfile, hrc_planner's
-README). A loop per row does the same arithmetic without the temporaries. The functions take
-plain arrays and scalars; HrcModel owns the state layout and the parameters and calls them.
-They are compiled on first use and cached next to this file (NUMBA_CACHE_DIR moves the
-cache).
+README). A loop per row does the same arithmetic without the temporaries. HrcModel owns the
+state layout and the parameters and builds, once, what the functions here take: the state
+columns (a `STATE_COLS` record), the step's arrays (`StepTables`) and its scalars (a
+`STEP_PARAMS` record; `RACE_PARAMS` for race_value). They are compiled on first use and
+cached next to this file (NUMBA_CACHE_DIR moves the cache).
+
+The scalars are one-element structured arrays, read by field name in compiled code: numba
+passes such an array as fast as a plain one, while it types a named tuple field by field in
+Python on every call (microseconds for the step's, which a DESPOT decision calls some 60
+times). For the same reason `step` passes its StepTables' arrays on as separate arguments.
 """
 from __future__ import annotations
 
 import math
+from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+
+
+class Phase(IntEnum):
+    """What a hand is doing; the values are hrc_msgs/HumanGoal's phase constants."""
+    REACH = 0     # moving toward its goal can
+    GRASP = 1     # lingering at the can it took
+    CARRY = 2     # carrying the can to its drop-off
+    IDLE = 3      # pausing at the drop-off (or no can left to reach for)
+
+
+# Where the step finds things in a state row (HrcModel's StateLayout). The hands' columns
+# come separately, as `hands`: (H,) int64, the first of each human's x, y, z, goal, phase, timer.
+STATE_COLS = np.dtype([
+    ("u", np.int64),          # the node the arm last left
+    ("v", np.int64),          # the node it moves toward (u == v at a node)
+    ("s", np.int64),          # the fraction of edge u -> v covered
+    ("speed", np.int64),      # path speed, a fraction of the joint speed limits
+    ("heading", np.int64),    # the target the arm last moved toward (-1: none)
+    ("cans0", np.int64),      # the first of n_cans 0/1 flags, one per can still on the table
+    ("n_cans", np.int64),
+    ("step", np.int64),       # the step count
+], align=True)
+
+# Every scalar of the step, SI units (from ModelParams and DecisionRules; see step).
+STEP_PARAMS = np.dtype([
+    ("dt", np.float64),                 # s, control step
+    ("dv", np.float64),                 # path speed change per step (acceleration limit x dt)
+    ("stop_steps", np.int64),           # steps of a brake from full speed
+    ("max_hops", np.int64),             # roadmap hops per step at most
+    ("home_action", np.int64),          # the retreat action (-1: none)
+    ("r_goal", np.float64),
+    ("r_obs", np.float64),
+    ("r_hum", np.float64),
+    ("r_sb", np.float64),
+    ("r_t", np.float64),
+    ("d_g", np.float64),                # m, a hand this near its can takes it
+    ("d_obs", np.float64),
+    ("d_hum", np.float64),
+    ("d_far", np.float64),
+    ("hand_radius", np.float64),
+    ("contact_margin", np.float64),     # m, clearance below this is touching
+    ("shield_band", np.float64),        # m beyond D_hum where the shield lets no move through
+    ("touch_margin", np.float64),       # m above contact_margin: a braked arm is touched
+    ("reach_per_radian", np.float64),   # m of arm motion per radian, bounds the brake path
+    ("stop_d_hum", np.float64),         # m, D_hum + stopping margin (the stopping test)
+    ("vmax_max", np.float64),           # rad/s, the fastest joint's speed limit
+    ("stride", np.float64),             # m, a hand's travel per step
+    ("linger", np.float64),             # s at the can
+    ("drop_pause", np.float64),         # s at the drop-off
+    ("dropoff_tolerance", np.float64),  # m, a hand this near its drop-off is there
+    ("obs_grid", np.float64),           # m, observation cell size
+    ("shield_relative", np.bool_),      # the DecisionRules of the same names
+    ("shield_band_escape", np.bool_),
+    ("shield_stopping", np.bool_),
+], align=True)
+
+# The scalars of race_value (from ModelParams and DecisionRules).
+RACE_PARAMS = np.dtype([
+    ("commit_heading", np.bool_),   # the plan first finishes the can the arm heads for
+    ("d_g", np.float64),            # m, a hand this near its can takes it
+    ("stride", np.float64),         # m, a hand's travel per step
+    ("hold_steps", np.float64),     # steps a lost race keeps the arm waiting after the hand's arrival
+    ("discount", np.float64),
+    ("r_goal", np.float64),
+    ("r_t", np.float64),
+], align=True)
+
+
+def record(dtype: np.dtype, **values) -> np.ndarray:
+    """A one-element array of the structured `dtype` with every field set, by name."""
+    missing = [n for n in dtype.names if n not in values]
+    unknown = [n for n in values if n not in dtype.names]
+    if missing or unknown:
+        raise ValueError(f"record: missing fields {missing}, unknown fields {unknown}")
+    out = np.zeros(1, dtype=dtype)
+    for name, value in values.items():
+        out[name] = value
+    return out
+
+
+class StepTables(NamedTuple):
+    """The arrays the step reads (T targets: the cans, then home if the roadmap has it)."""
+    nodes: np.ndarray        # (N, J) joint positions of the roadmap nodes
+    vmax: np.ndarray         # (J,) joint speed limits
+    dist: np.ndarray         # (T, N) path length to each target
+    next_hop: np.ndarray     # (T, N) next node toward each target (-1: none)
+    goal_nodes: np.ndarray   # (T,) each target's node
+    node_goal: np.ndarray    # (N,) the can whose grasp node this is (-1: none)
+    ee: np.ndarray           # (N, 3) end-effector position
+    sphere_c: np.ndarray     # (N, P, 3) centres of the spheres that cover the arm's capsules
+    sphere_r: np.ndarray     # (P,) their radii
+    clearance: np.ndarray    # (N,) arm-scene clearance (table, cans)
+    goal_points: np.ndarray  # (G, 3) each can's grasp point
+    dropoffs: np.ndarray     # (H, 3) each hand's drop-off
+    obs_mult: np.ndarray     # (3 + 3H + G,) int64 multipliers of the observation hash
 
 
 @njit(cache=True, nogil=True)
@@ -56,14 +159,17 @@ def steps_to_goals(u, v, s, f, time_to_goal, nodes, vmax, dt, dv, with_ramp):
 
 
 @njit(cache=True, nogil=True)
-def race_value(steps, remaining, heading, commit, goals, reaching, hands, goal_points, goal_to_goal,
-               d_g, stride, hold_steps, discount, goal_reward, time_reward, cans_ahead):
+def race_value(steps, remaining, heading, goals, reaching, hands, goal_points, goal_to_goal,
+               params, cans_ahead):
     """Value of the rollout policy's plan per row (HrcModel.race_value has the rules).
 
     steps (K, G): arrival steps at each can; remaining (K, G) the cans on the table; heading (K,) the can
     the arm heads for; goals, reaching (K, H) each hand's goal and whether it reaches for it;
-    hands (K, H, 3); goal_to_goal (G, G) steps between grasp nodes.
+    hands (K, H, 3); goal_to_goal (G, G) steps between grasp nodes; params: a RACE_PARAMS record.
     """
+    prm = params[0]
+    commit, d_g, stride, hold_steps = prm.commit_heading, prm.d_g, prm.stride, prm.hold_steps
+    discount, goal_reward, time_reward = prm.discount, prm.r_goal, prm.r_t
     k, n_cans = steps.shape
     n_hands = goals.shape[1]
     out = np.empty(k)
@@ -112,19 +218,16 @@ def race_value(steps, remaining, heading, commit, goals, reaching, hands, goal_p
 
 
 # -- the generative model's step -------------------------------------------------------------
-# State columns the step needs (HrcModel.step passes them in this order as `cols`).
-C_U, C_V, C_S, C_SPEED, C_HEADING, C_CANS0, C_STEP = 0, 1, 2, 3, 4, 5, 6
-# Scalars of the step (HrcModel._step_params builds the float64 array in this order).
-(P_DT, P_DV, P_R_GOAL, P_R_OBS, P_R_HUM, P_R_SB, P_R_T, P_D_G, P_D_OBS, P_D_HUM, P_D_FAR,
- P_HAND_RADIUS, P_CONTACT, P_STOP_D_HUM, P_STRIDE, P_LINGER, P_DROP_PAUSE, P_GRID,
- P_VMAX_MAX) = range(19)
-# Phases of a hand, as in hrc_sim's human (HrcModel's REACH, GRASP, CARRY, IDLE).
-_REACH, _GRASP, _CARRY, _IDLE = 0, 1, 2, 3
+# The step's helpers are inlined into it but for _move_arm, the largest, which it calls three
+# times: a call passes every array of its arguments, so _move_arm takes the six it reads.
+@njit(cache=True, nogil=True, inline="always")
+def _paths(tb):
+    """The arrays of `tb` that _move_arm reads."""
+    return tb.nodes, tb.vmax, tb.dist, tb.next_hop, tb.goal_nodes, tb.node_goal
 
 
 @njit(cache=True, nogil=True)
-def _move_arm(x, goal, valid, cols, nodes, vmax, dist, next_hop, goal_nodes, node_goal, dv, dt,
-              max_hops, goal_reward):
+def _move_arm(x, goal, valid, cols, paths, prm, goal_reward):
     """One control step of the arm of state row x, in place; returns (moved, reward).
 
     The arm has a path speed f (a fraction of the joint speed limits) that changes by at most
@@ -133,17 +236,20 @@ def _move_arm(x, goal, valid, cols, nodes, vmax, dist, next_hop, goal_nodes, nod
     it was heading for, and turning back on an edge first brakes to (near) rest. So a brake
     is not instant, as on the real arm. At a node the arm hops to the next node toward its
     target (at most max_hops per step); passing the grasp node of a remaining can takes it
-    (reward goal_reward).
+    (reward goal_reward). paths: (nodes, vmax, dist, next_hop, goal_nodes, node_goal) of
+    StepTables.
     """
+    nodes, vmax, dist, next_hop, goal_nodes, node_goal = paths
+    dv, dt = prm.dv, prm.dt
     n_targets = dist.shape[0]
     n_joints = nodes.shape[1]
-    cans0 = cols[C_CANS0]
+    cans0 = cols.cans0
     reward = 0.0
-    u = int(x[cols[C_U]])
-    v = int(x[cols[C_V]])
-    s = x[cols[C_S]]
-    f = x[cols[C_SPEED]]
-    heading = int(x[cols[C_HEADING]])
+    u = int(x[cols.u])
+    v = int(x[cols.v])
+    s = x[cols.s]
+    f = x[cols.speed]
+    heading = int(x[cols.heading])
     g_safe = min(max(goal, 0), n_targets - 1)
     w = 0.0
     for j in range(n_joints):
@@ -177,7 +283,7 @@ def _move_arm(x, goal, valid, cols, nodes, vmax, dist, next_hop, goal_nodes, nod
             f_new = 0.0
     u0, v0, s0 = u, v, s
     pg = min(max(path_goal, 0), n_targets - 1)
-    for _ in range(max_hops):
+    for _ in range(prm.max_hops):
         if not active:
             break
         if u == v:
@@ -209,30 +315,31 @@ def _move_arm(x, goal, valid, cols, nodes, vmax, dist, next_hop, goal_nodes, nod
         if abs(end - start) > 1e-9:
             moved = True
             break
-    x[cols[C_U]] = u
-    x[cols[C_V]] = v
-    x[cols[C_S]] = s
+    x[cols.u] = u
+    x[cols.v] = v
+    x[cols.s] = s
     # An arm that reached its target node or a dead end is at rest there.
-    x[cols[C_SPEED]] = f_new if moved else 0.0
-    x[cols[C_HEADING]] = goal if go else heading
+    x[cols.speed] = f_new if moved else 0.0
+    x[cols.heading] = goal if go else heading
     return moved, reward
 
 
-@njit(cache=True, nogil=True)
-def _clearance(x, cols, human_cols, sphere_c, sphere_r, hand_radius):
-    """Clearance (m) of state row x's arm to its nearest hand (inf with no hands): the
-    roadmap nodes' covering spheres (sphere_c (N, P, 3), sphere_r (P,)) interpolated along
-    the arm's edge, against each hand's point, less the hand radius."""
-    a = int(x[cols[C_U]])
-    b = int(x[cols[C_V]])
-    t = x[cols[C_S]]
+@njit(cache=True, nogil=True, inline="always")
+def _clearance(x, cols, hands, sphere_c, sphere_r, hand_radius):
+    """Clearance (m) of state row x's arm to the nearest of the hands whose first columns are
+    `hands` (inf with none): the roadmap nodes' covering spheres (sphere_c (N, P, 3),
+    sphere_r (P,)) interpolated along the arm's edge, against each hand's point, less the
+    hand radius."""
+    a = int(x[cols.u])
+    b = int(x[cols.v])
+    t = x[cols.s]
     best = np.inf
     for p in range(sphere_r.shape[0]):
         cx = sphere_c[a, p, 0] + t * (sphere_c[b, p, 0] - sphere_c[a, p, 0])
         cy = sphere_c[a, p, 1] + t * (sphere_c[b, p, 1] - sphere_c[a, p, 1])
         cz = sphere_c[a, p, 2] + t * (sphere_c[b, p, 2] - sphere_c[a, p, 2])
-        for h in range(human_cols.shape[0]):
-            c = human_cols[h]
+        for h in range(hands.shape[0]):
+            c = hands[h]
             dx = cx - x[c]
             dy = cy - x[c + 1]
             dz = cz - x[c + 2]
@@ -243,34 +350,37 @@ def _clearance(x, cols, human_cols, sphere_c, sphere_r, hand_radius):
 
 
 @njit(cache=True, nogil=True)
-def hand_clearance(states, cols, human_cols, sphere_c, sphere_r, hand_radius):
+def hand_clearance(states, cols, hands, sphere_c, sphere_r, hand_radius):
     """Clearance (m) of every row's arm to the nearest of the hands whose first state columns
-    are human_cols (_clearance)."""
+    are `hands` (_clearance); cols: a STATE_COLS record."""
+    c = cols[0]
     out = np.empty(states.shape[0])
     for i in range(states.shape[0]):
-        out[i] = _clearance(states[i], cols, human_cols, sphere_c, sphere_r, hand_radius)
+        out[i] = _clearance(states[i], c, hands, sphere_c, sphere_r, hand_radius)
     return out
 
 
-@njit(cache=True, nogil=True)
-def _step_hands(x, noise, picks, cols, human_cols, n_cans, goal_points, dropoffs, prm):
+@njit(cache=True, nogil=True, inline="always")
+def _step_hands(x, noise, picks, cols, hands, tb, prm):
     """Every hand of state row x, one step, in place (hrc_sim's human model).
 
-    A hand reaches for its goal in a straight line at its speed (prm[P_STRIDE] per step) with
+    A hand reaches for its goal in a straight line at its speed (prm.stride per step) with
     the displacement noise[h], takes the can on arrival within D_g and lingers, carries it to
     its drop-off and pauses there, then picks a remaining can uniformly (with picks[h]); so
     does a hand whose can is taken from under it.
     """
-    cans0 = cols[C_CANS0]
-    dt = prm[P_DT]
-    for h in range(human_cols.shape[0]):
-        c = human_cols[h]
+    cans0 = cols.cans0
+    n_cans = cols.n_cans
+    goal_points, dropoffs = tb.goal_points, tb.dropoffs
+    dt = prm.dt
+    for h in range(hands.shape[0]):
+        c = hands[h]
         goal = int(x[c + 3])
         phase = int(x[c + 4])
         timer = x[c + 5] - dt
         gi = min(max(goal, 0), n_cans - 1)
-        gone = phase == _REACH and not x[cans0 + gi] > 0.5
-        restart = phase == _IDLE and timer <= 0
+        gone = phase == Phase.REACH and not x[cans0 + gi] > 0.5
+        restart = phase == Phase.IDLE and timer <= 0
         if gone or restart:
             n_rem = 0
             for g in range(n_cans):
@@ -286,120 +396,129 @@ def _step_hands(x, noise, picks, cols, human_cols, n_cans, goal_points, dropoffs
                             break
                         rank -= 1
         if restart:
-            phase = _REACH
+            phase = Phase.REACH
         no_goal = goal < 0
-        if phase == _REACH and no_goal:
-            phase = _IDLE
+        if phase == Phase.REACH and no_goal:
+            phase = Phase.IDLE
         gi = min(max(goal, 0), n_cans - 1)
-        if phase == _CARRY:
+        if phase == Phase.CARRY:
             tx, ty, tz = dropoffs[h, 0], dropoffs[h, 1], dropoffs[h, 2]
         else:
             tx, ty, tz = goal_points[gi, 0], goal_points[gi, 1], goal_points[gi, 2]
         px, py, pz = x[c], x[c + 1], x[c + 2]
-        if phase == _REACH or phase == _CARRY:
+        if phase == Phase.REACH or phase == Phase.CARRY:
             dx, dy, dz = tx - px, ty - py, tz - pz
             dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-            stride = min(prm[P_STRIDE], dist)
+            stride = min(prm.stride, dist)
             norm = max(dist, 1e-12)
             px += dx / norm * stride + noise[h, 0]
             py += dy / norm * stride + noise[h, 1]
             pz += dz / norm * stride + noise[h, 2]
         left = math.sqrt((tx - px) ** 2 + (ty - py) ** 2 + (tz - pz) ** 2)
-        grasp = phase == _REACH and left <= prm[P_D_G] and not no_goal
+        grasp = phase == Phase.REACH and left <= prm.d_g and not no_goal
         if grasp:
             x[cans0 + goal] = 0.0
-            phase = _GRASP
-            timer = prm[P_LINGER]
-        carry = phase == _GRASP and timer <= 0 and not grasp
+            phase = Phase.GRASP
+            timer = prm.linger
+        carry = phase == Phase.GRASP and timer <= 0 and not grasp
         if carry:
-            phase = _CARRY
-        if phase == _CARRY and left <= 0.02 and not carry:
-            phase = _IDLE
-            timer = prm[P_DROP_PAUSE]
+            phase = Phase.CARRY
+        if phase == Phase.CARRY and left <= prm.dropoff_tolerance and not carry:
+            phase = Phase.IDLE
+            timer = prm.drop_pause
         x[c], x[c + 1], x[c + 2] = px, py, pz
         x[c + 3] = goal
         x[c + 4] = phase
         x[c + 5] = timer
 
 
-@njit(cache=True, nogil=True)
-def _observe(x, cols, human_cols, n_cans, ee, obs_mult, grid):
+@njit(cache=True, nogil=True, inline="always")
+def _observe(x, cols, hands, ee, obs_mult, grid):
     """Observation code of state row x: the end-effector and hand cells on the grid and the
     remaining cans, hashed with obs_mult (int64 arithmetic wraps: a multiplicative hash)."""
-    u = int(x[cols[C_U]])
-    v = int(x[cols[C_V]])
-    s = x[cols[C_S]]
+    u = int(x[cols.u])
+    v = int(x[cols.v])
+    s = x[cols.s]
     code = np.int64(0)
     for j in range(3):
         e = ee[u, j] + s * (ee[v, j] - ee[u, j])
         code += np.int64(math.floor(e / grid)) * obs_mult[j]
-    n_hands = human_cols.shape[0]
+    n_hands = hands.shape[0]
     for h in range(n_hands):
         for j in range(3):
-            code += np.int64(math.floor(x[human_cols[h] + j] / grid)) * obs_mult[3 + 3 * h + j]
-    for g in range(n_cans):
-        if x[cols[C_CANS0] + g] > 0.5:
+            code += np.int64(math.floor(x[hands[h] + j] / grid)) * obs_mult[3 + 3 * h + j]
+    for g in range(cols.n_cans):
+        if x[cols.cans0 + g] > 0.5:
             code += obs_mult[3 + 3 * n_hands + g]
     return code
 
 
 @njit(cache=True, nogil=True)
-def observe(states, cols, human_cols, n_cans, ee, obs_mult, grid):
-    """Observation codes of every row (_observe)."""
+def observe(states, cols, hands, ee, obs_mult, grid):
+    """Observation codes of every row (_observe); cols: a STATE_COLS record."""
+    c = cols[0]
     out = np.empty(states.shape[0], dtype=np.int64)
     for i in range(states.shape[0]):
-        out[i] = _observe(states[i], cols, human_cols, n_cans, ee, obs_mult, grid)
+        out[i] = _observe(states[i], c, hands, ee, obs_mult, grid)
     return out
 
 
-@njit(cache=True, nogil=True)
-def _cannot_stop(after, scratch, cols, human_cols, sphere_c, sphere_r, nodes, vmax, dist,
-                 next_hop, goal_nodes, node_goal, stop_steps, max_hops, prm):
+@njit(cache=True, nogil=True, inline="always")
+def _cannot_stop(after, scratch, cols, hands, tb, prm):
     """Would the arm of row `after`, braking from there, pass within D_hum + stopping margin
     of a hand before it stands (the hands held where they are)? The brake's own path, up to
     stop_steps steps; `scratch` is a row to work in."""
     scratch[:] = after
-    heading = int(after[cols[C_HEADING]])
-    for _ in range(stop_steps):
-        if not scratch[cols[C_SPEED]] > 0:
+    heading = int(after[cols.heading])
+    for _ in range(prm.stop_steps):
+        if not scratch[cols.speed] > 0:
             return False
-        _move_arm(scratch, heading, False, cols, nodes, vmax, dist, next_hop, goal_nodes,
-                  node_goal, prm[P_DV], prm[P_DT], max_hops, 0.0)
-        if _clearance(scratch, cols, human_cols, sphere_c, sphere_r, prm[P_HAND_RADIUS]) < prm[P_STOP_D_HUM]:
+        _move_arm(scratch, heading, False, cols, _paths(tb), prm, 0.0)
+        if (_clearance(scratch, cols, hands, tb.sphere_c, tb.sphere_r, prm.hand_radius)
+                < prm.stop_d_hum):
             return True
     return False
 
 
-@njit(cache=True, nogil=True)
-def step(states, actions, noise, picks, cols, human_cols, n_cans, home_action, max_hops,
-         stop_steps, nodes, vmax, dist, next_hop, goal_nodes, node_goal, ee, sphere_c,
-         sphere_r, node_clearance, goal_points, dropoffs, obs_mult, prm, shield, relative,
-         band_escape, stopping):
+def step(states, actions, noise, picks, cols, hands, tables: StepTables, params):
     """The model's step for every row: (next states, rewards, observations, terminal,
     blocked). See HrcModel.step for the model; this is its one implementation.
 
+    cols: a STATE_COLS record, hands: the hands' first columns, params: a STEP_PARAMS record.
     Per row: R_t; a move toward a can that is gone (or SB) brakes and pays R_SB; the arm moves
     (_move_arm), then the hands (_step_hands: the robot wins a can both reach in the same
-    step). With `shield` a move the shield forbids becomes SB, re-stepped from where the arm
-    was with the hands as they moved and the cans the move took put back (`blocked`):
+    step). A move the shield forbids becomes SB, re-stepped from where the arm was with the
+    hands as they moved and the cans the move took put back (`blocked`):
       - an approach: a move that ends within D_far of a hand and nearer it than the arm is now
-        (`relative`: nearer than braking would leave it);
-      - a move while the arm is (or ends) within D_hum + 3 cm of a hand, unless braking would
-        let the hand touch the standing arm (`relative`: also an approach that ends no nearer
-        than braking, there; `band_escape`: a move that stays outside D_hum and backs away
-        is let through);
-      - `stopping`: a move from whose new speed the brake's own path would pass within
-        D_hum + stopping margin of a hand (_cannot_stop), tested on rows whose brake path
-        (in the tightest joint, at up to 1.2 m of arm motion per radian) could reach it.
+        (`shield_relative`: nearer than braking would leave it);
+      - a move while the arm is (or ends) within D_hum + shield_band of a hand, unless
+        braking would leave the hand touching the standing arm (clearance at most
+        contact_margin + touch_margin) (`shield_relative`: also an approach that ends no
+        nearer than braking, there; `shield_band_escape`: a move that stays outside D_hum
+        and backs away is let through);
+      - `shield_stopping`: a move from whose new speed the brake's own path would pass
+        within D_hum + stopping margin of a hand (_cannot_stop), tested on rows whose brake
+        path (in the fastest joint, at up to reach_per_radian m of arm motion per radian)
+        could reach it.
     Then R_hum for a moving arm within D_hum of a hand and for a hand touching the standing
     arm (clearance below the contact margin), R_obs within D_obs of the table or a can, and
-    the observation: the end-effector and hand cells on the grid and the remaining cans,
-    hashed with obs_mult (int64 arithmetic wraps).
+    the observation (_observe).
     """
+    return _step(states, actions, noise, picks, cols, hands, params, *tables)
+
+
+@njit(cache=True, nogil=True)
+def _step(states, actions, noise, picks, cols_rec, hands, params, *tables):
+    cols = cols_rec[0]
+    prm = params[0]
+    tb = StepTables(*tables)
+    paths = _paths(tb)
     k, width = states.shape
-    n_hands = human_cols.shape[0]
-    n_targets = dist.shape[0]
-    cans0 = cols[C_CANS0]
+    n_hands = hands.shape[0]
+    n_cans = cols.n_cans
+    n_targets = tb.dist.shape[0]
+    cans0 = cols.cans0
+    sphere_c, sphere_r = tb.sphere_c, tb.sphere_r
     out = states.copy()
     rewards = np.empty(k)
     obs = np.empty(k, dtype=np.int64)
@@ -408,86 +527,79 @@ def step(states, actions, noise, picks, cols, human_cols, n_cans, home_action, m
     took = np.zeros(n_cans, dtype=np.bool_)
     braked = np.empty(width)
     scratch = np.empty(width)
-    band = prm[P_D_HUM] + 0.03
+    band = prm.d_hum + prm.shield_band
     for i in range(k):
         x = out[i]
         a = actions[i]
         goal = min(a, n_targets - 1)
         valid = (a < n_cans and states[i, cans0 + min(a, n_cans - 1)] > 0.5) or (
-            home_action >= 0 and a == home_action)
-        reward = prm[P_R_T]
+            prm.home_action >= 0 and a == prm.home_action)
+        reward = prm.r_t
         if not valid:
-            reward += prm[P_R_SB]
-        moved, r_arm = _move_arm(x, goal, valid, cols, nodes, vmax, dist, next_hop,
-                                 goal_nodes, node_goal, prm[P_DV], prm[P_DT], max_hops,
-                                 prm[P_R_GOAL])
+            reward += prm.r_sb
+        moved, r_arm = _move_arm(x, goal, valid, cols, paths, prm, prm.r_goal)
         reward += r_arm
-        if shield:      # the cans this move took, before the hands move
-            for g in range(n_cans):
-                took[g] = states[i, cans0 + g] > 0.5 and x[cans0 + g] < 0.5
+        for g in range(n_cans):     # the cans this move took, before the hands move
+            took[g] = states[i, cans0 + g] > 0.5 and x[cans0 + g] < 0.5
         if n_hands:
-            _step_hands(x, noise[i], picks[i], cols, human_cols, n_cans, goal_points,
-                        dropoffs, prm)
-            clear = _clearance(x, cols, human_cols, sphere_c, sphere_r, prm[P_HAND_RADIUS])
-            if shield:
-                now = _clearance(states[i], cols, human_cols, sphere_c, sphere_r,
-                                 prm[P_HAND_RADIUS])
-                approach = moved and clear < prm[P_D_FAR] and (relative or clear < now)
-                close = moved and not approach and min(now, clear) < band
-                cand_stop = False
-                if stopping:
-                    f = x[cols[C_SPEED]]
-                    path = prm[P_VMAX_MAX] * prm[P_DT] * (f * f / (2.0 * prm[P_DV]) + f)
-                    cand_stop = moved and f > 0 and clear < prm[P_STOP_D_HUM] + 1.2 * path
-                if approach or close or cand_stop:
-                    # The same step braking: the arm from where it was, the hands as they
-                    # moved, the cans the move took put back.
-                    scratch[:] = states[i]
-                    sub_moved, r_sub = _move_arm(scratch, goal, False, cols, nodes, vmax, dist,
-                                                 next_hop, goal_nodes, node_goal, prm[P_DV],
-                                                 prm[P_DT], max_hops, prm[P_R_GOAL])
-                    braked[:] = x
-                    for c in range(C_HEADING + 1):
-                        braked[cols[c]] = scratch[cols[c]]
-                    for g in range(n_cans):
-                        if took[g]:
-                            braked[cans0 + g] = 1.0
-                    braked_clear = _clearance(braked, cols, human_cols, sphere_c, sphere_r,
-                                              prm[P_HAND_RADIUS])
-                    appr = approach
-                    close_r = close
-                    if relative:
-                        near = min(now, clear) < band
-                        close_r = close or (appr and clear >= braked_clear and near)
-                        appr = appr and clear < braked_clear
-                        away = (clear >= prm[P_D_HUM] and now >= prm[P_D_HUM] and clear > now
-                                and clear > braked_clear)
-                        if band_escape:
-                            close_r = close_r and not away
-                    block = appr or (close_r and braked_clear > prm[P_CONTACT] + 0.03)
-                    if stopping and cand_stop and not block:
-                        block = _cannot_stop(x, scratch, cols, human_cols, sphere_c, sphere_r,
-                                             nodes, vmax, dist, next_hop, goal_nodes,
-                                             node_goal, stop_steps, max_hops, prm)
-                    if block:
-                        x[:] = braked
-                        reward = prm[P_R_T] + prm[P_R_SB] + r_sub
-                        moved = sub_moved
-                        clear = braked_clear
-                        blocked[i] = True
-            if (moved and clear < prm[P_D_HUM]) or clear < prm[P_CONTACT]:
-                reward += prm[P_R_HUM]
-        u = int(x[cols[C_U]])
-        v = int(x[cols[C_V]])
-        s = x[cols[C_S]]
-        obstacle = node_clearance[u]
-        if s > 0 and node_clearance[v] < obstacle:
-            obstacle = node_clearance[v]
-        if obstacle < prm[P_D_OBS]:
-            reward += prm[P_R_OBS]
-        x[cols[C_STEP]] += 1
+            _step_hands(x, noise[i], picks[i], cols, hands, tb, prm)
+            clear = _clearance(x, cols, hands, sphere_c, sphere_r, prm.hand_radius)
+            now = _clearance(states[i], cols, hands, sphere_c, sphere_r, prm.hand_radius)
+            approach = moved and clear < prm.d_far and (prm.shield_relative or clear < now)
+            close = moved and not approach and min(now, clear) < band
+            cand_stop = False
+            if prm.shield_stopping:
+                f = x[cols.speed]
+                path = prm.vmax_max * prm.dt * (f * f / (2.0 * prm.dv) + f)
+                cand_stop = moved and f > 0 and clear < prm.stop_d_hum + prm.reach_per_radian * path
+            if approach or close or cand_stop:
+                # The same step braking: the arm from where it was, the hands as they
+                # moved, the cans the move took put back.
+                scratch[:] = states[i]
+                sub_moved, r_sub = _move_arm(scratch, goal, False, cols, paths, prm, prm.r_goal)
+                braked[:] = x
+                braked[cols.u] = scratch[cols.u]
+                braked[cols.v] = scratch[cols.v]
+                braked[cols.s] = scratch[cols.s]
+                braked[cols.speed] = scratch[cols.speed]
+                braked[cols.heading] = scratch[cols.heading]
+                for g in range(n_cans):
+                    if took[g]:
+                        braked[cans0 + g] = 1.0
+                braked_clear = _clearance(braked, cols, hands, sphere_c, sphere_r,
+                                          prm.hand_radius)
+                appr = approach
+                close_r = close
+                if prm.shield_relative:
+                    near = min(now, clear) < band
+                    close_r = close or (appr and clear >= braked_clear and near)
+                    appr = appr and clear < braked_clear
+                    away = (clear >= prm.d_hum and now >= prm.d_hum and clear > now
+                            and clear > braked_clear)
+                    if prm.shield_band_escape:
+                        close_r = close_r and not away
+                block = appr or (close_r and braked_clear > prm.contact_margin + prm.touch_margin)
+                if prm.shield_stopping and cand_stop and not block:
+                    block = _cannot_stop(x, scratch, cols, hands, tb, prm)
+                if block:
+                    x[:] = braked
+                    reward = prm.r_t + prm.r_sb + r_sub
+                    moved = sub_moved
+                    clear = braked_clear
+                    blocked[i] = True
+            if (moved and clear < prm.d_hum) or clear < prm.contact_margin:
+                reward += prm.r_hum
+        u = int(x[cols.u])
+        v = int(x[cols.v])
+        s = x[cols.s]
+        obstacle = tb.clearance[u]
+        if s > 0 and tb.clearance[v] < obstacle:
+            obstacle = tb.clearance[v]
+        if obstacle < prm.d_obs:
+            reward += prm.r_obs
+        x[cols.step] += 1
         rewards[i] = reward
-        obs[i] = _observe(x, cols, human_cols, n_cans, ee, obs_mult, prm[P_GRID])
+        obs[i] = _observe(x, cols, hands, tb.ee, tb.obs_mult, prm.obs_grid)
         left = False
         for g in range(n_cans):
             left = left or x[cans0 + g] > 0.5

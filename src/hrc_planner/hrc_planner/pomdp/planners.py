@@ -15,7 +15,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from hrc_planner.despot.solver import Despot, DespotConfig
-from hrc_planner.pomdp.hrc_model import HrcModel, _point_segment_distance
+from hrc_planner.pomdp.hrc_model import HrcModel, Phase
 
 ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
 
@@ -147,24 +147,23 @@ class Planner:
     def hand_phases(self, inp):
         """Each hand's phase as far as its motion tells: carrying when it moves toward its
         drop-off, grasping when it rests at a can, otherwise reaching (goal from the belief)."""
-        from hrc_planner.pomdp.hrc_model import CARRY, GRASP, REACH
         m = self.model
         phases = []
         for h in range(m.n_humans):
             hand = np.asarray(inp.hands[h], float)
             vel = None if inp.hand_velocities is None else inp.hand_velocities[h]
-            phase = REACH
+            phase = Phase.REACH
             if vel is not None:
                 vel = np.asarray(vel, float)
                 speed = float(np.linalg.norm(vel))
                 to_drop = m.dropoffs[h] - hand
                 dd = float(np.linalg.norm(to_drop))
                 if speed > 0.1 and dd > 0.05 and float(vel @ to_drop) > 0.9 * speed * dd:
-                    phase = CARRY
+                    phase = Phase.CARRY
                 elif speed < 0.1:
                     near = np.linalg.norm(m.rm.goal_points - hand, axis=1) < 1.5 * m.p.d_g
                     if np.any(near & np.asarray(inp.remaining, bool)):
-                        phase = GRASP
+                        phase = Phase.GRASP
             phases.append(phase)
         return phases
 
@@ -185,7 +184,7 @@ class Planner:
         x[0, m.layout.cans] = 1.0
         for h in range(m.n_humans):
             x[0, m.layout.hand(h)] = 1e3   # far away: humans play no part in the arm's path
-            x[0, m.layout.phase(h)] = 3
+            x[0, m.layout.phase(h)] = Phase.IDLE
         pts = []
         n = self.lookahead if action != m.brake_action else int(np.ceil(1.0 / m.accel_per_step)) + 1
         for _ in range(max(1, n)):
@@ -236,7 +235,8 @@ class Planner:
 
 
 class DespotPlanner(Planner):
-    """DESPOT over the HRC model from particles drawn from the goal belief.
+    """DESPOT over the HRC model from particles drawn from the goal belief, its decision
+    checked by the reactive shield (the model applies the same shield inside the search).
 
     With ``oracle=True`` the particles carry the human's true current goal instead: the
     reference for what not knowing the goal costs.
@@ -244,13 +244,8 @@ class DespotPlanner(Planner):
 
     def __init__(self, model, indptr, indices, config: DespotConfig | None = None,
                  time_budget: float | None = 0.07, max_trials: int | None = None,
-                 num_particles: int = 500, seed: int = 0, oracle: bool = False,
-                 shield: bool = True, retreat: bool = False,
-                 model_shield: bool = True, common_random_numbers: bool = False, **kw):
+                 num_particles: int = 500, seed: int = 0, oracle: bool = False, **kw):
         super().__init__(model, indptr, indices, **kw)
-        self.shield = shield
-        self.retreat = retreat
-        model.shield = shield and model_shield
         self.shielded = 0
         self.name = "oracle" if oracle else "despot"
         self.oracle = oracle
@@ -261,10 +256,6 @@ class DespotPlanner(Planner):
         self.num_particles = num_particles
         self.rng = np.random.default_rng(seed)
         self.seed = seed
-        # Common random numbers: every decision draws its particles and scenarios from the
-        # same stream, so consecutive searches compare actions under the same sampled futures
-        # and do not flip between targets on sampling noise alone.
-        self.common_random_numbers = common_random_numbers
 
     def decide(self, inp: PlannerInput) -> Decision:
         t0 = time.perf_counter()
@@ -280,16 +271,14 @@ class DespotPlanner(Planner):
                 if g is not None and 0 <= g < m.n_cans and inp.remaining[g]:
                     p[g] = 1.0
                 probs.append(p)
-        rng = np.random.default_rng(self.seed) if self.common_random_numbers else self.rng
-        uvs, particles = self.particles(inp, self.num_particles, rng, probs)
-        res = self.solver.search(particles, rng, time_budget=self.time_budget,
+        uvs, particles = self.particles(inp, self.num_particles, self.rng, probs)
+        res = self.solver.search(particles, self.rng, time_budget=self.time_budget,
                                  max_trials=self.max_trials, start_time=t0)
         st = res.stats
         action = res.action
         if action < m.n_cans and not inp.remaining[action]:
             action = m.brake_action      # the model brakes on a can that is gone: say so
-        if self.shield:
-            action = self.shield_action(particles[0], action)
+        action = self.shield_action(particles[0], action)
         stats = {"trials": st.trials, "scenarios": self.config.num_scenarios,
                  "tree_nodes": st.belief_nodes, "tree_depth": st.max_depth,
                  "root_lower": st.root_lower, "root_upper": st.root_upper,
@@ -300,26 +289,18 @@ class DespotPlanner(Planner):
         """The reactive shield on the searched action, from the one observed present.
 
         The search sees the hand through K sampled futures and a few dozen trials; the shield
-        (kernels.step, the shield: no approach within D_far, no motion within D_hum + 3 cm unless
-        the hand is about to touch the arm) checks the decision against what is observed now.
-        The model applies the same rule inside the search when the planner's shield is on.
-        A standing arm that a hand is about to touch may retreat toward home (retreat=True).
+        (kernels.step: no approach within D_far, no motion within D_hum + shield_band unless
+        the hand is about to touch the arm, no move the arm could not stop from outside D_hum)
+        checks the decision against what is observed now, with the rules the model's search
+        applied.
         """
         m = self.model
         if m.n_humans == 0:
             return action
-        x = state[None, :]
-        shielded = int(m.shield_filter(x, np.array([action]))[0])
+        shielded = int(m.shield_filter(state[None, :], np.array([action]))[0])
         if shielded != action:
             self.shielded += 1
             action = shielded
-        if self.retreat and action == m.brake_action and m.home_action is not None:
-            nxt, _, _, _ = m.step(np.repeat(x, 2, axis=0), np.array([m.brake_action, m.home_action]),
-                                  np.full(2, 0.5))
-            clear = m.min_hand_distance(nxt)
-            if clear[0] < m.p.d_hum and clear[1] > clear[0] + 0.01:
-                self.shielded += 1
-                action = m.home_action
         return action
 
 
@@ -368,12 +349,7 @@ class PredictThenActPlanner(Planner):
             hand, goal = np.asarray(inp.hands[h], float), rm.goal_points[g]
             # Distance from every node's capsules to the predicted hand segment, sampled.
             samples = hand[None, :] + np.linspace(0, 1, 8)[:, None] * (goal - hand)[None, :]
-            d = np.full(len(rm.nodes), np.inf)
-            for pnt in samples:
-                p = np.broadcast_to(pnt, (len(rm.nodes), 1, 3))
-                dd = (_point_segment_distance(p, rm.cap_a, rm.cap_b) - rm.cap_r[None, :]).min(axis=1)
-                d = np.minimum(d, dd)
-            blocked |= d - m.p.hand_radius < m.p.d_hum
+            blocked |= rm.capsule_clearance(samples, m.p.hand_radius) < m.p.d_hum
         return blocked, predicted_goals
 
     def decide(self, inp: PlannerInput) -> Decision:

@@ -1,6 +1,7 @@
-"""bench_sim: headless world + human speed and episode figures per scenario (table + JSON).
+#!/usr/bin/env python3
+"""scripts/bench_sim.py: headless world + human speed and episode figures per scenario (table + JSON).
 
-Runs `run_episode` (the arm idle, the human model's defaults) for several seeds per scenario
+Runs `hrc_sim.world_episode.run_world_episode` (the arm idle, the human model's defaults) for several seeds per scenario
 and reports simulation steps per second of wall time, completion time and the minimum
 hand-arm distance. A benchmark script, not a timed test: the figures depend on the machine.
 """
@@ -13,17 +14,22 @@ import sys
 import time
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
+for _pkg in ("hrc_common", "hrc_prm", "hrc_sim"):   # the pure-Python cores, from the source tree
+    sys.path.insert(0, str(ROOT / "src" / _pkg))
+
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="bench_sim", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="scripts/bench_sim.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenarios", default="default,cans12,cans24,two_humans",
                     help="comma-separated scenario names or paths")
     ap.add_argument("--seeds", type=int, default=10, help="episodes per scenario (seeds 0..N-1)")
-    ap.add_argument("--out", default=None, help="write the results as JSON here")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "sim.json"),
+                    help="write the results as JSON here")
     args = ap.parse_args(argv)
 
     from hrc_prm.scenario import load_scenario
-    from hrc_sim.episode import run_episode
+    from hrc_sim.world_episode import run_world_episode
 
     rows = []
     for name in [s.strip() for s in args.scenarios.split(",") if s.strip()]:
@@ -31,7 +37,7 @@ def main(argv=None) -> int:
         times, walls, steps, seps, done = [], [], 0, [], 0
         for seed in range(args.seeds):
             t0 = time.perf_counter()
-            ep = run_episode(scenario, seed=seed)
+            ep = run_world_episode(scenario, seed=seed)
             walls.append(time.perf_counter() - t0)
             s = ep.summary
             done += bool(s["done"])
@@ -58,9 +64,11 @@ def main(argv=None) -> int:
         print(f"{r['scenario']:<12}{r['cans']:>5}{r['humans']:>4}{r['done']:>3}/{r['episodes']:<2}"
               f"{ct:>18}{r['steps_per_s']:>9.0f}{r['episode_wall_mean_s']:>10.2f}"
               f"{r['min_separation_m']:>10.3f}")
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps({"results": rows}, indent=2) + "\n")
+    from hrc_common.provenance import provenance
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps({"results": rows, "provenance": provenance(
+        ["scripts/bench_sim.py", *(sys.argv[1:] if argv is None else argv)])}, indent=2) + "\n")
+    print(f"wrote {args.out}")
     return 0
 
 

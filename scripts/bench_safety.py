@@ -1,4 +1,5 @@
-"""Cost of the world's safety layer per step: `python -m hrc_sim.bench_safety [--steps N]`.
+#!/usr/bin/env python3
+"""Cost of the world's safety layer per step: `scripts/bench_safety.py [--steps N]`.
 
 The arm streams planner-like commands (every 0.1 s, 0.3 s of pan motion) while a hand
 wobbles near it; world.step is timed with the speed and separation monitor on and off.
@@ -13,9 +14,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+for _pkg in ("hrc_common", "hrc_prm", "hrc_sim"):   # the pure-Python cores, from the source tree
+    sys.path.insert(0, str(ROOT / "src" / _pkg))
 
 
 def run(enabled: bool, steps: int) -> tuple[float, dict]:
@@ -76,7 +83,7 @@ def run_retreat(repeats: int) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="bench_safety", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="scripts/bench_safety.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=None, help="write the JSON line to this file too")

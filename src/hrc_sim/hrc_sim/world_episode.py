@@ -14,7 +14,7 @@ from hrc_sim.world import World, WorldParams
 
 
 @dataclass
-class Episode:
+class WorldEpisode:
     summary: dict
     trace: list[dict] = field(default_factory=list)
 
@@ -34,10 +34,10 @@ def step(world: World, crowd: HumanCrowd):
     return world.step()
 
 
-def run_episode(scenario, seed: int = 0, human_params: HumanParams | None = None,
+def run_world_episode(scenario, seed: int = 0, human_params: HumanParams | None = None,
                 world_params: WorldParams | None = None, max_time: float = 300.0,
                 trace_rate_hz: float = 0.0,
-                controller: Callable[[World], None] | None = None) -> Episode:
+                controller: Callable[[World], None] | None = None) -> WorldEpisode:
     """Run until the table is clear or max_time (simulated seconds); same seed, same episode.
 
     controller, if given, is called before every step and may command the arm.
@@ -62,4 +62,4 @@ def run_episode(scenario, seed: int = 0, human_params: HumanParams | None = None
     summary["seed"] = seed
     summary["humans"] = {m.human_id: {"collected": m.collected, "switches": m.switches,
                                       "retargets": m.retargets} for m in crowd}
-    return Episode(summary, trace)
+    return WorldEpisode(summary, trace)

@@ -12,32 +12,19 @@ from __future__ import annotations
 import sys
 import time
 
-from hrc_eval.params import Param, declare, help_requested, help_text, init_with_stop_flag, split_list
+from hrc_common.node_runner import UsageError, install_stop_signals
+from hrc_common.params import config_path, declare, help_requested, help_text, load_defaults, load_spec, spec_path
 
-PACKAGE = "hrc_eval"
+PACKAGE = "hrc_bag"
 NODE = "play"
-SPEC = [
-    Param("bag", "", "bag directory or .mcap file (or give it as the first argument)"),
-    Param("rate", 1.0, "playback rate factor (2 = twice as fast)"),
-    Param("topics", "", "comma-separated topics to play ('' and regex '' = all)"),
-    Param("regex", "", "also play topics matching this Python regular expression"),
-    Param("exclude", "", "never play topics matching this regular expression"),
-    Param("remap", "", "comma-separated FROM:=TO topic renames, e.g. /human/hand:=/replay/hand"),
-    Param("start_offset_s", 0.0, "skip this many seconds from the bag's start"),
-    Param("loop", False, "play again from the start when done (until SIGINT)"),
-    Param("clock_hz", 0.0, "publish /clock (bag time) at this rate during playback (0 = off)"),
-    Param("wait_for_subscribers", 0, "before playing, wait until every played topic has this many subscribers"),
-    Param("wait_timeout_s", 10.0, "give up waiting for subscribers after this long (then play anyway)"),
-    Param("delay_s", 0.0, "s to wait after creating the publishers, before the first message"),
-    Param("depth", 1000, "publisher history depth (KEEP_LAST)"),
-]
+SPEC = load_spec(spec_path(PACKAGE, NODE, __file__))   # config/{NODE}.spec.yaml
 TOPICS = """publishes: every selected topic of the bag (remapped), its recorded type and QoS;
            /clock (rosgraph_msgs/Clock) when clock_hz > 0"""
 
 
-def parse_remap(text: str) -> dict[str, str]:
+def parse_remap(items) -> dict[str, str]:
     out = {}
-    for item in split_list(text):
+    for item in items:
         if ":=" not in item:
             raise ValueError(f"remap entry {item!r} is not FROM:=TO")
         a, b = item.split(":=", 1)
@@ -54,11 +41,11 @@ def positional_bag(argv) -> str:
 class Player:
     """The playback loop; `node` only provides publishers."""
 
-    def __init__(self, node, p: dict, bag_arg: str, stop: dict):
+    def __init__(self, node, p: dict, bag_arg: str, stop):
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-        from hrc_eval.bag import BagReader, topic_matcher
-        from hrc_eval.record_node import message_class
+        from hrc_bag.bag import BagReader, topic_matcher
+        from hrc_bag.record_node import message_class
 
         self.node, self.p, self.stop = node, p, stop
         path = p["bag"] or bag_arg
@@ -68,7 +55,7 @@ class Player:
         if self.reader.truncated:
             node.get_logger().warning(f"{path} is truncated ({'; '.join(self.reader.errors)}); "
                                       f"playing its readable part")
-        match = topic_matcher(split_list(p["topics"]), p["regex"], p["exclude"])
+        match = topic_matcher(p["topics"], p["regex"], p["exclude"])
         remap = parse_remap(p["remap"])
         self.pubs = {}
         for name, info in self.reader.topics.items():
@@ -105,7 +92,7 @@ class Player:
         if n <= 0:
             return
         deadline = time.monotonic() + float(self.p["wait_timeout_s"])
-        while not self.stop["flag"] and time.monotonic() < deadline:
+        while not self.stop.is_set() and time.monotonic() < deadline:
             if all(pub.get_subscription_count() >= n for pub in self.pubs.values()):
                 return
             time.sleep(0.02)
@@ -127,7 +114,7 @@ class Player:
         next_clock = start
         for m in self.msgs:
             due = start + (m.log_time - first) * 1e-9 / rate
-            while not self.stop["flag"]:
+            while not self.stop.is_set():
                 now = time.monotonic()
                 if clock_period and now >= next_clock:
                     self.publish_clock(first + int((now - start) * rate * 1e9))
@@ -138,7 +125,7 @@ class Player:
                 if clock_period:
                     wait = min(wait, max(next_clock - now, 0.0))
                 time.sleep(min(wait, 0.05))
-            if self.stop["flag"]:
+            if self.stop.is_set():
                 return
             self.pubs[m.topic].publish(m.data)
             self.published += 1
@@ -151,7 +138,7 @@ class Player:
             self.node.get_logger().warning("nothing to play (no selected topic has messages)")
         while True:
             self.play_once()
-            if not self.p["loop"] or self.stop["flag"] or not self.msgs:
+            if not self.p["loop"] or self.stop.is_set() or not self.msgs:
                 break
         from rclpy.duration import Duration
         for pub in self.pubs.values():   # let reliable subscribers get the last messages
@@ -164,24 +151,29 @@ class Player:
 
 def main(argv=None) -> int:
     argv = list(sys.argv if argv is None else argv)
+    path = config_path(PACKAGE, NODE, __file__)
     if help_requested(argv):
-        print(help_text(PACKAGE, NODE, __doc__, SPEC, TOPICS).replace(
-            "[--ros-args", "[BAG] [--ros-args", 1))
+        print(help_text(PACKAGE, NODE, __doc__, SPEC, load_defaults(path, SPEC), path, TOPICS,
+                        usage_args="[BAG] "))
         return 0
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    stop = init_with_stop_flag(argv)
+    # the playback loop runs in this thread: the process lifecycle of hrc_common.node_runner
+    # with that loop in place of the executor's spin
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = install_stop_signals()
     node = None
     code = 0
     try:
         node = rclpy.create_node(NODE)
-        p = declare(node, SPEC)
+        p = declare(node, SPEC, load_defaults(path, SPEC))
         player = Player(node, p, positional_bag(argv), stop)
         t0 = time.monotonic()
         n = player.run()
         print(f"[play] published {n} of {len(player.msgs)} messages on {len(player.pubs)} topics "
               f"in {time.monotonic() - t0:.2f} s", flush=True)
-    except FileNotFoundError as err:
+    except (FileNotFoundError, UsageError) as err:
         print(f"[play] error: {err}", file=sys.stderr)
         code = 2
     except Exception as err:  # noqa: BLE001 - a clear line, not a traceback

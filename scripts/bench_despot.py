@@ -1,3 +1,4 @@
+#!/usr/bin/env python3
 """Benchmark the Python DESPOT against the C++ figures (RockSample(7,8), Tag).
 
 Runs N seeded episodes (seeds spawned from one root seed) sequentially, so the
@@ -13,9 +14,14 @@ import math
 import sys
 import time
 
+from pathlib import Path
+
 import numpy as np
 
-from .despot import DespotConfig, run_episode
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src" / "hrc_planner"))   # the pure-Python solver, from the source tree
+
+from hrc_planner.despot import DespotConfig, run_pomdp_episode
 
 PROBLEMS = ('rocksample-7-8', 'rocksample-11-11', 'tag')
 #: pruning constant of each C++ example
@@ -24,11 +30,11 @@ DEFAULT_PRUNING = {'rocksample-7-8': 0.0, 'rocksample-11-11': 0.0, 'tag': 0.01}
 
 def make_model(name: str):
     if name.startswith('rocksample'):
-        from .problems.rocksample import RockSample
+        from hrc_planner.problems.rocksample import RockSample
         _, n, k = name.split('-')
         return RockSample(int(n), int(k))
     if name == 'tag':
-        from .problems.tag import Tag
+        from hrc_planner.problems.tag import Tag
         return Tag()
     raise ValueError(f'unknown problem {name!r}; choose from {", ".join(PROBLEMS)}')
 
@@ -48,7 +54,7 @@ def _positive_int(text):
 
 
 def parse_args(argv=None):
-    p = argparse.ArgumentParser(prog='bench_despot', description=__doc__,
+    p = argparse.ArgumentParser(prog='scripts/bench_despot.py', description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('--problem', choices=PROBLEMS, default='rocksample-7-8')
     p.add_argument('--time-per-step', type=_positive_float, default=0.1,
@@ -93,7 +99,7 @@ def main(argv=None):
     episodes = []
     t_start = time.perf_counter()
     for i, seed in enumerate(seeds):
-        ep = run_episode(model, cfg, seed, time_per_step=time_budget,
+        ep = run_pomdp_episode(model, cfg, seed, time_per_step=time_budget,
                          trials_per_step=args.trials_per_step, max_steps=args.max_steps,
                          num_particles=args.particles)
         episodes.append(ep)

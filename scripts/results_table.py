@@ -1,0 +1,172 @@
+#!/usr/bin/env python3
+"""README results tables, generated from results JSON files (never typed by hand).
+
+A README marks each table with the file it comes from:
+
+    <!-- results: docs/results/closed_loop_default.json -->
+    ... the table, the command and the commit that made it ...
+    <!-- /results -->
+
+`--write FILE.md ...` regenerates every such block; `--check FILE.md ...` exits 1 when one
+differs from what its JSON gives (a test runs it over the READMEs). Understands the summary of
+`run_experiments` (`summary.json` or `results.json`), and the JSON of `scripts/bench_live.py`,
+`scripts/bench_sim.py` and `evaluate_belief` (collected in `docs/results/belief.json`).
+
+    .venv/bin/python scripts/results_table.py --write README.md src/*/README.md
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BLOCK = re.compile(r"(<!-- results: (?P<path>\S+) -->\n)(?P<body>.*?)(<!-- /results -->)", re.S)
+
+
+def _t(mean, se):
+    return "-" if mean is None else f"{mean:.2f} +- {se:.2f}"
+
+
+def _ms(x):
+    return "-" if x is None else f"{1e3 * x:.1f}"
+
+
+def experiments_table(doc: dict) -> list[str]:
+    """The runner's per-algorithm table and the paired differences against greedy."""
+    head = ("algorithm", "time [s]", "robot cans", "contacts", "sep. viol.", "min sep [m]",
+            "brakes", "conflicts", "dec p50 [ms]", "dec p99 [ms]", "retreats")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for alg, a in doc["algorithms"].items():
+        lines.append("| " + " | ".join([
+            alg, _t(a["completion_time_mean_s"], a["completion_time_stderr_s"]),
+            f"{a['cans_by_agent_mean'].get('robot', 0):.2f}", str(a["contacts"]),
+            f"{a['separation_violations_mean']:.2f}",
+            "-" if a["min_separation_m"] is None else f"{a['min_separation_m']:.3f}",
+            f"{a['brakes_mean']:.1f}", f"{a['conflicts_mean']:.2f}",
+            _ms(a["decision_time_p50_s"]), _ms(a["decision_time_p99_s"]),
+            f"{a.get('retreats_mean', 0.0):.1f}"]) + " |")
+    paired = doc.get("paired") or {}
+    if paired:
+        lines.append("")
+        parts = [f"{alg} {p['mean_s']:+.2f} +- {p['stderr_s']:.2f} s (faster in {p['faster']} of "
+                 f"{p['episodes']})" for alg, p in paired.items()]
+        ref = next(iter(paired.values()))["reference"]
+        lines.append(f"Paired against {ref} on the same seeds: " + "; ".join(parts) + ".")
+    return lines
+
+
+def live_table(doc: dict) -> list[str]:
+    """bench_live's live-against-headless table."""
+    head = ("algorithm", "loop", "time [s]", "robot cans", "brakes", "watchdog firings",
+            "dec p50 [ms]", "dec p99 [ms]", "trials", "contacts")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    notes = []
+    for alg, a in doc["algorithms"].items():
+        for loop in ("live", "headless"):
+            s = a[loop]
+            lines.append("| " + " | ".join([
+                alg, loop, _t(s["completion_time_mean_s"], s["completion_time_stderr_s"]),
+                f"{s['robot_cans_mean']:.2f}", f"{s['brakes_mean']:.1f}", str(s["watchdog_firings"]),
+                "-" if s["decision_p50_ms"] is None else f"{s['decision_p50_ms']:.1f}",
+                "-" if s["decision_p99_ms"] is None else f"{s['decision_p99_ms']:.1f}",
+                f"{s.get('trials_mean', 0.0):.1f}", str(s["contacts"])]) + " |")
+        p, h = a["live_minus_headless"], a["headless"]["completion_time_mean_s"]
+        if p["mean_s"] is not None:
+            notes.append(f"{alg} {p['mean_s']:+.2f} +- {p['stderr_s']:.2f} s "
+                         f"({100 * p['mean_s'] / h:+.1f} %)")
+    lines += ["", "Live minus headless, paired per seed: " + "; ".join(notes) + "."]
+    return lines
+
+
+def sim_table(doc: dict) -> list[str]:
+    """scripts/bench_sim.py's headless world + human figures per scenario."""
+    head = ("scenario", "cans", "humans", "done", "completion [s]", "steps/s", "wall per episode [s]",
+            "min hand-arm distance [m]")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in doc["results"]:
+        lines.append("| " + " | ".join([
+            r["scenario"], str(r["cans"]), str(r["humans"]), f"{r['done']}/{r['episodes']}",
+            f"{r['completion_time_mean_s']:.2f} +- {r['completion_time_std_s']:.2f} (sd)",
+            f"{r['steps_per_s']:.0f}", f"{r['episode_wall_mean_s']:.2f}",
+            f"{r['min_separation_m']:.3f}"]) + " |")
+    return lines
+
+
+def belief_table(doc: dict) -> list[str]:
+    """evaluate_belief's accuracy, settle time and log-loss per scenario and method."""
+    head = ("scenario", "method", "half path", "time acc.", "settle [s]", "log-loss")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    names = {"ioc": "**MaxEnt IOC**", "nearest": "nearest", "direction": "direction"}
+    for ev in doc["evaluations"]:
+        for k, (name, m) in enumerate(ev["methods"].items()):
+            lines.append("| " + " | ".join([
+                f"{ev['scenario']} ({ev['goals']} cans)" if k == 0 else "", names.get(name, name),
+                f"{m['half_path_accuracy']:.3f}", f"{m['time_accuracy']:.3f}",
+                f"{m['settle_time_s']:.3f}", f"{m['log_loss']:.3f}"]) + " |")
+    t = [ev["timing"] for ev in doc["evaluations"]]
+    lines += ["", "Update with 24 goals: median " + ", ".join(f"{x['p50_us']:.1f}" for x in t) +
+              " us, p99 " + ", ".join(f"{x['p99_us']:.1f}" for x in t) + " us (one run per scenario)."]
+    return lines
+
+
+def render(path: Path) -> str:
+    doc = json.loads(path.read_text())
+    if "evaluations" in doc:
+        lines = belief_table(doc)
+    elif "results" in doc:
+        lines = sim_table(doc)
+    elif all("live" in a for a in doc["algorithms"].values()):
+        lines = live_table(doc)
+    else:
+        lines = experiments_table(doc)
+    prov = doc.get("provenance") or {}
+    source = f"`{path.relative_to(ROOT)}`" if path.is_relative_to(ROOT) else f"`{path}`"
+    load = ", ".join(str(x) for x in prov.get("loadavg") or [])
+    lines += ["", f"Made by `{prov.get('command', '?')}` at commit {prov.get('commit') or '?'}, "
+                  f"{prov.get('date', '?')}{f' (load average {load})' if load else ''}; data {source}, "
+                  f"table by `scripts/results_table.py`."]
+    return "\n".join(lines) + "\n"
+
+
+def process(md: Path, write: bool) -> bool:
+    """True when every block of `md` is what its JSON gives (after writing, when `write`)."""
+    text = md.read_text()
+    ok = True
+
+    def sub(m):
+        nonlocal ok
+        body = render(ROOT / m.group("path"))
+        if body != m.group("body"):
+            ok = False
+        return m.group(1) + body + m.group(4)
+
+    new = BLOCK.sub(sub, text)
+    if write and new != text:
+        md.write_text(new)
+    return ok
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    mode = ap.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--write", action="store_true", help="regenerate the blocks in place")
+    mode.add_argument("--check", action="store_true", help="exit 1 when a block is out of date")
+    mode.add_argument("--print", dest="show", metavar="JSON", help="print the table of one file")
+    ap.add_argument("files", nargs="*", help="Markdown files with results blocks")
+    args = ap.parse_args(argv)
+    if args.show:
+        print(render(Path(args.show).resolve()), end="")
+        return 0
+    stale = [str(f) for f in args.files if not process(Path(f).resolve(), args.write)]
+    if args.check and stale:
+        print("results tables out of date (scripts/results_table.py --write): " + ", ".join(stale),
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,230 @@
+# The node's parameters: type, description and validation (hrc_common.params, after
+# generate_parameter_library); the shipped values are in the node's config/<node>.yaml.
+
+scenario:
+  type: str
+  description: scenario to plan in (must match the world's)
+  constraint: a scenario name (default, cans12, cans24, two_humans) or a scenario YAML path
+
+algorithm:
+  type: str
+  description: the decision maker (oracle reads /<human>/true_goal)
+  choices: [despot, predict_then_act, greedy, oracle]
+
+control_period_s:
+  type: float
+  description: control step, s
+  range: [0.01, 10.0]
+
+time_budget_s:
+  type: float
+  description: 'DESPOT wall-time budget per decision, s (0: none; with trials_per_step the first reached
+    ends the search)'
+  range: [0.0, 10.0]
+
+trials_per_step:
+  type: int
+  description: 'DESPOT trial budget per decision (0: none, time_budget_s alone)'
+  range: [0, 1000000]
+
+num_scenarios:
+  type: int
+  description: DESPOT scenarios K
+  range: [1, 100000]
+
+search_depth:
+  type: int
+  description: DESPOT search depth (steps)
+  range: [1, 1000]
+
+pruning:
+  type: float
+  description: DESPOT pruning constant lambda
+  range: [0.0, 1000000.0]
+
+default_fallback:
+  type: bool
+  description: DESPOT returns the default policy's action when the default policy's root value beats every
+    searched action's (the C++ rule)
+
+shield_relative:
+  type: bool
+  description: 'DESPOT''s shield blocks a move within D_far of a hand only if it ends nearer the hand
+    than braking would (off: nearer than the arm is now)'
+
+shield_band_escape:
+  type: bool
+  description: 'with the relative shield, an arm just outside D_hum may back away from a hand (off: it
+    stands)'
+
+commit_heading:
+  type: bool
+  description: 'DESPOT''s leaf value first finishes the can the arm heads for, then goes nearest-first
+    (off: nearest-first from the leaf)'
+
+shield_stopping:
+  type: bool
+  description: DESPOT's shield also brakes a move from whose new speed the brake would pass within D_hum
+    (+ stopping_margin) of a hand
+
+stopping_margin:
+  type: float
+  description: metres added to D_hum in the stopping test of shield_stopping (the world's arm stops a
+    little later than the model's)
+  range: [0.0, 1.0]
+
+num_particles:
+  type: int
+  description: particles drawn from the goal belief each step
+  range: [1, 1000000]
+
+discount:
+  type: float
+  description: discount factor gamma
+  range: [1.0e-06, 1.0]
+
+r_goal:
+  type: float
+  description: 'R_goal: reward for taking a can'
+  range: [0.0, 1000000.0]
+
+r_obs:
+  type: float
+  description: 'R_obs: penalty within D_obs of the table or a can'
+  range: [-1000000.0, 0.0]
+
+r_hum:
+  type: float
+  description: 'R_hum: penalty for a moving arm within D_hum of a hand'
+  range: [-1000000.0, 0.0]
+
+r_sb:
+  type: float
+  description: 'R_SB: penalty of the sudden brake'
+  range: [-1000000.0, 0.0]
+
+r_t:
+  type: float
+  description: 'R_t: penalty per step'
+  range: [-1000000.0, 0.0]
+
+d_hum:
+  type: float
+  description: 'D_hum, m (0: the scenario''s)'
+  range: [0.0, 2.0]
+
+d_far:
+  type: float
+  description: 'D_far, m, reactive stop distance of the rollout policy (0: the scenario''s)'
+  range: [0.0, 2.0]
+
+model_human_speed:
+  type: float
+  description: hand speed in the planner's model of the human, m/s
+  range: [0.01, 10.0]
+
+model_human_noise:
+  type: float
+  description: hand noise in the planner's model of the human, m/sqrt(s)
+  range: [0.0, 1.0]
+
+lookahead_steps:
+  type: int
+  description: control steps of motion per commanded trajectory
+  range: [1, 100]
+
+hand_timeout_s:
+  type: float
+  description: 'brake when no valid hand point arrived for this long, s (0: off)'
+  range: [0.0, 60.0]
+
+joint_timeout_s:
+  type: float
+  description: brake when no valid joint state arrived for this long, s
+  range: [0.001, 60.0]
+
+belief_timeout_s:
+  type: float
+  description: 'brake when no valid goal belief arrived for this long, s (0: off)'
+  range: [0.0, 60.0]
+
+watchdog_period_s:
+  type: float
+  description: 'node: period of the input-age watchdog between control steps, s'
+  range: [0.001, 10.0]
+
+watchdog_stop:
+  type: str
+  description: 'brake on stale input: fastest (all joints together at 0.75 of their acceleration limits,
+    along the current motion) | path (the planner''s stopping path)'
+  choices: [fastest, path]
+
+max_stamp_age_s:
+  type: float
+  description: inputs stamped longer ago than this are dropped, s
+  range: [0.0, 3600.0]
+
+max_stamp_future_s:
+  type: float
+  description: inputs stamped further ahead than this are dropped, s
+  range: [0.0, 3600.0]
+
+workspace_margin_m:
+  type: float
+  description: hand points beyond the table grown by this are dropped, m
+  range: [0.0, 10.0]
+
+workspace_height_m:
+  type: float
+  description: '... or higher than this above the table top, m'
+  range: [0.0, 10.0]
+
+log_throttle_s:
+  type: float
+  description: s between repeated log lines of one kind
+  range: [0.0, 3600.0]
+
+n_prm:
+  type: int
+  description: roadmap size N_PRM
+  range: [10, 1000000]
+
+k:
+  type: int
+  description: roadmap neighbours k
+  range: [1, 100]
+
+roadmap_seed:
+  type: int
+  description: roadmap sampling seed
+  range: [0, 4294967295]
+
+cache_dir:
+  type: str
+  description: roadmap cache folder
+  constraint: a folder; '' = $HRC_CACHE_DIR or ~/.cache/hrc
+
+seed:
+  type: int
+  description: planner random seed
+  range: [0, 4294967295]
+
+command:
+  type: bool
+  description: 'node: publish trajectories (false: plan and report only)'
+
+decision_worker:
+  type: str
+  description: 'node: where the search runs: process (a worker process of its own, so the node''s I/O
+    cannot take its CPU time) | thread (a thread of the node''s process)'
+  choices: [process, thread]
+
+executor:
+  type: str
+  description: 'node: rclpy executor: events (EventsExecutor) | single (SingleThreadedExecutor)'
+  choices: [events, single]
+
+summary_path:
+  type: str
+  description: 'node: write counters and every decision''s time and trials here as JSON on exit'
+  constraint: a file path; '' = off

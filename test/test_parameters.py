@@ -1,0 +1,57 @@
+"""Every node declares its parameters from one specification: `ros2 param describe` gives a
+description and a range, choices or constraint for each; `ros2 param set` is refused (the
+parameters are read-only); a wrong type is the same clear error and exit code 2 in every node."""
+from __future__ import annotations
+
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterValue
+from rcl_interfaces.srv import DescribeParameters, ListParameters, SetParameters
+
+NODES = {   # name: (package, executable, a float parameter of it)
+    "world": ("hrc_sim", "world", "dt"),
+    "human": ("hrc_sim", "human", "speed"),
+    "belief_tracker": ("hrc_belief", "belief_tracker", "beta"),
+    "planner": ("hrc_planner", "planner", "time_budget_s"),
+    "record": ("hrc_bag", "record", "flush_period_s"),
+}
+
+
+def call(g, srv_type, name, request, timeout=30.0):
+    client = g.node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
+    future = client.call_async(request)
+    assert g.wait_until(future.done, timeout), f"{name} did not answer"
+    return future.result()
+
+
+@pytest.mark.parametrize("node", sorted(NODES))
+def test_parameters_are_described_and_read_only(ros_graph, tmp_path, node):
+    g = ros_graph
+    pkg, exe, _ = NODES[node]
+    extra = ["-p", f"output:={tmp_path / 'bag'}"] if node == "record" else []
+    g.start(node, [g.exe(pkg, exe), "--ros-args", *extra])
+    names = call(g, ListParameters, f"/{node}/list_parameters", ListParameters.Request()).result.names
+    names = [n for n in names if n != "use_sim_time"]
+    assert len(names) > 5
+    desc = call(g, DescribeParameters, f"/{node}/describe_parameters",
+                DescribeParameters.Request(names=names)).descriptors
+    for d in desc:
+        assert d.description, f"{node}: {d.name} has no description"
+        assert d.read_only, f"{node}: {d.name} is not read-only"
+        bounded = d.floating_point_range or d.integer_range or d.additional_constraints
+        typ = d.type
+        assert bounded or typ == 1, f"{node}: {d.name} has no range, choices or constraint"  # 1: bool
+    first = names[0]
+    res = call(g, SetParameters, f"/{node}/set_parameters", SetParameters.Request(parameters=[
+        Parameter(name=first, value=ParameterValue(type=4, string_value="x"))])).results
+    assert not res[0].successful
+
+
+@pytest.mark.parametrize("node", sorted(NODES))
+def test_a_wrong_type_is_one_clear_error_in_every_node(ros_graph, node):
+    g = ros_graph
+    pkg, exe, name = NODES[node]
+    p = g.start(node, [g.exe(pkg, exe), "--ros-args", "-p", f"{name}:=abc"])
+    assert g.wait_until(lambda: not p.alive(), 60)
+    assert p.popen.returncode == 2
+    assert f"[{node}] error: parameter {name}: expected float, got 'abc'" in p.output()
