@@ -61,22 +61,22 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "planner.json"))
     args = ap.parse_args(argv)
 
-    from dataclasses import replace
-
     from hrc_eval.episode import EpisodeConfig, build_episode_stack
 
     rows = []
     for scenario in args.scenarios.split(","):
         inputs = sample_inputs(scenario, args.states, args.seed)
         # the planner node's configuration (config/planner.yaml), built by the one factory
-        base = EpisodeConfig(scenario=scenario, seed=args.seed, num_scenarios=args.scenarios_k,
-                             search_depth=args.depth)
-        variants = [("greedy", replace(base, algorithm="greedy")),
-                    ("predict_then_act", replace(base, algorithm="predict_then_act"))]
-        variants += [(f"despot trials={t}", replace(base, trials_per_step=int(t), time_per_step_s=0.0))
+        base = EpisodeConfig(scenario=scenario, seed=args.seed,
+                             planner={k: v for k, v in (("num_scenarios", args.scenarios_k),
+                                                        ("search_depth", args.depth)) if v})
+        variants = [("greedy", base.changed(algorithm="greedy")),
+                    ("predict_then_act", base.changed(algorithm="predict_then_act"))]
+        variants += [(f"despot trials={t}", base.changed(planner={"trials_per_step": int(t)}))
                      for t in args.trials.split(",")]
         variants.append((f"despot time={args.time_budget}s",
-                         replace(base, trials_per_step=0, time_per_step_s=args.time_budget)))
+                         base.changed(planner={"trials_per_step": 0,
+                                               "time_budget_s": args.time_budget})))
         for name, cfg in variants:
             planner = build_episode_stack(cfg).planner
             times, trials = [], []

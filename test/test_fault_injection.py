@@ -3,12 +3,13 @@ in the middle of an episode of the whole stack (world, human, belief tracker, pl
 
 Each test waits until the arm moves, SIGKILLs one node's process group and measures, on the
 world's /joint_states (header stamps, the same wall clock as the kill), the time from the kill
-until the arm is at rest (every joint slower than REST_SPEED) for good. Requirement (issue 9,
-"the arm is stopped within 0.3 s"): the stop begins within STOP_WITHIN_S, so the arm is at
-rest within STOP_WITHIN_S plus the braking time from the fastest it moved after the kill
-(v / a: 0.5 s from the UR5e's full joint speed at its acceleration limit, which no
-controller can beat); the
-other nodes keep running; after the killed node is started again the episode completes.
+until the arm is at rest (every joint slower than REST_SPEED) for good. The requirement: a
+killed node stops the arm within 0.3 s, that is, the stop begins within STOP_WITHIN_S, so the
+arm is at rest within STOP_WITHIN_S plus the braking time from the fastest it moved after the
+kill at the planned deceleration (v / a: no controller can stop faster than its acceleration
+limit allows); the other nodes keep running; after the killed node is started again the
+episode completes. The test depends on wall-clock time by nature: it measures a real-time
+requirement of real processes.
 The stop after a dead human or belief tracker comes from the planner's watchdogs
 (hand_timeout_s, belief_timeout_s); after a dead planner from the world's dead-man watchdog
 (command_timeout_s 0.2 s).
@@ -29,16 +30,13 @@ from sensor_msgs.msg import JointState
 
 from harness import reliable
 
-STOP_WITHIN_S = 0.3        # issue 9: kill -9 of a node stops the arm within 0.3 s
+STOP_WITHIN_S = 0.3        # kill -9 of a node stops the arm within 0.3 s
 REST_SPEED = 1e-3          # rad/s: every joint slower than this is "at rest"
 MOVING_SPEED = 0.3         # rad/s: the kill comes while some joint moves at least this fast
 WINDOW_S = 1.0             # s after the kill in which the arm must come to rest and stay
 A_MAX = 2 * math.pi        # rad/s^2: the UR5e's joint acceleration limit (hrc_prm's model)
 STOP_DECEL = 0.75 * A_MAX  # the planner's watchdog stop is planned at 0.75 of the limit
-# s: scheduling tails of a loaded 2-core machine. In 4 fresh-clone runs the stop came
-# 0.2-0.25 s late twice (the planner's watchdog brake or the world's execution stalled);
-# issue 9's note tracks that tail. The brake's cause is checked separately (its reason).
-STOP_SLACK_S = 0.3
+JOINT_PERIOD_S = 0.01      # the world's joint states: the resolution of every time measured
 
 
 def argv(g, name):
@@ -146,10 +144,10 @@ def test_kill_9_stops_the_arm_and_the_episode_completes_after_a_restart(ros_grap
     final = [m for m in done if m.done][-1]
     assert final.total == 6 and not final.remaining_ids
     # The stop begins within STOP_WITHIN_S: the arm is at rest within that plus the braking
-    # time from the fastest it moved after the kill, at STOP_DECEL (plus STOP_SLACK_S).
+    # time from the fastest it moved after the kill, at STOP_DECEL.
     t_peak, v_peak = peak_after(joints, t_kill, t_kill + stop_s)
     braking_s = v_peak / STOP_DECEL
-    assert stop_s < STOP_WITHIN_S + braking_s + STOP_SLACK_S, (
+    assert stop_s <= STOP_WITHIN_S + braking_s + JOINT_PERIOD_S, (
         f"the arm came to rest {stop_s:.3f} s after the {victim} was killed: the stop did not "
         f"begin within {STOP_WITHIN_S} s (peak {v_peak:.2f} rad/s at {t_peak:.3f} s, from which "
         f"braking takes {braking_s:.3f} s)")

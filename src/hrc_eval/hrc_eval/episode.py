@@ -10,16 +10,16 @@ every control period the loop decides and commands a trajectory, timed from the 
 it was planned from. The clock is the world's: every stamp and every `now` is simulated
 time, so the loop's watchdogs and input checks run as live and never fire in nominal runs.
 
-Settings that are None here are the shipped ones of those files. One difference from the
-node, on purpose: DESPOT's wall-time cap (time_budget_s) is off unless `time_per_step_s`
-is set, so a batch run's results do not depend on the machine's load; the trial budget is
-the node's.
+An episode changes those files' parameters by their own names and ships the rest. One
+difference from the node, on purpose: DESPOT's wall-time cap (time_budget_s) is off unless
+the episode sets it, so a batch run's results do not depend on the machine's load; the trial
+budget is the node's.
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -30,28 +30,19 @@ SEARCH_DELAY_S = 0.04
 SEARCHING = ("despot", "oracle")
 ALGORITHMS_HEADLESS = ("despot", "predict_then_act", "greedy", "oracle", "none")
 
-# EpisodeConfig field -> (node configuration, parameter) it overrides
-_PLANNER_FIELDS = {"trials_per_step": "trials_per_step", "time_per_step_s": "time_budget_s",
-                   "num_scenarios": "num_scenarios", "search_depth": "search_depth",
-                   "pruning": "pruning", "r_hum": "r_hum", "d_hum": "d_hum",
-                   "planner_human_speed": "model_human_speed",
-                   "default_fallback": "default_fallback", "shield_relative": "shield_relative",
-                   "shield_band_escape": "shield_band_escape", "commit_heading": "commit_heading",
-                   "shield_stopping": "shield_stopping", "stopping_margin": "stopping_margin",
-                   "n_prm": "n_prm", "k": "k", "roadmap_seed": "roadmap_seed"}
-_HUMAN_FIELDS = {"human_speed": "speed", "human_noise": "noise",
-                 "erratic_switch_prob": "erratic_switch_prob", "human_motion": "motion",
-                 "human_curvature": "curvature", "hesitate_prob": "hesitate_prob"}
-_WORLD_FIELDS = {"safety": "safety_enabled", "safety_human_speed": "safety_human_speed",
-                 "safety_reaction_time": "safety_reaction_time", "retreat": "retreat_enabled",
-                 "command_timeout_s": "command_timeout_s"}
+def _pairs(changes) -> tuple:
+    """(name, value) pairs, sorted by name, from a mapping or pairs: hashable and ordered."""
+    return tuple(sorted(dict(changes).items()))
 
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    """One episode. None: the shipped value (config/planner.yaml, config/human.yaml,
-    config/world.yaml); `planner`, `human`, `world` override any other parameter of those
-    files as (name, value) pairs."""
+    """One episode: the nodes' shipped configuration files with this episode's changes.
+
+    `planner`, `human` and `world` change parameters of config/planner.yaml, config/human.yaml
+    and config/world.yaml by the nodes' own names, e.g. `planner={"trials_per_step": 4}`,
+    `human={"speed": 2.0}`, `world={"safety_enabled": False}` (mappings or (name, value)
+    pairs). DESPOT's wall-time cap is off unless `planner` sets time_budget_s (see above)."""
     scenario: str = "default"
     algorithm: str = "despot"
     seed: int = 0
@@ -60,41 +51,25 @@ class EpisodeConfig:
     # None: as the planner node (SEARCH_DELAY_S for DESPOT and the oracle, none for the
     # baselines, whose decisions take 1-7 ms live)
     decision_delay_s: float | None = None
-    # DESPOT (hrc_planner.config.PARAMS); time_per_step_s 0: no wall-time cap (see above)
-    trials_per_step: int | None = None
-    time_per_step_s: float | None = 0.0
-    num_scenarios: int | None = None
-    search_depth: int | None = None
-    pruning: float | None = None
-    r_hum: float | None = None
-    d_hum: float | None = None
-    planner_human_speed: float | None = None   # the hand speed of the planner's model
-    default_fallback: bool | None = None       # the decision rules (decision_rules.py)
-    shield_relative: bool | None = None
-    shield_band_escape: bool | None = None
-    commit_heading: bool | None = None
-    shield_stopping: bool | None = None
-    stopping_margin: float | None = None
-    n_prm: int | None = None                   # the roadmap
-    k: int | None = None
-    roadmap_seed: int | None = None
-    cache_dir: str | None = None
-    # the person (hrc_sim human node parameters)
-    human_speed: float | None = None
-    human_noise: float | None = None
-    erratic_switch_prob: float | None = None
-    human_motion: str | None = None            # "straight" or "minjerk"
-    human_curvature: float | None = None
-    hesitate_prob: float | None = None
-    # the world's safety functions (hrc_sim world node parameters, docs/SAFETY.md)
-    safety: bool | None = None
-    safety_human_speed: float | None = None
-    safety_reaction_time: float | None = None
-    retreat: bool | None = None
-    command_timeout_s: float | None = None
+    cache_dir: str | None = None                # the roadmap cache (None: the default one)
     planner: tuple = ()
     human: tuple = ()
     world: tuple = ()
+
+    def __post_init__(self):
+        for name in ("planner", "human", "world"):
+            object.__setattr__(self, name, _pairs(getattr(self, name)))
+
+    def changed(self, *, planner=(), human=(), world=(), **fields) -> "EpisodeConfig":
+        """A copy with more parameter changes (merged over these) and other fields replaced."""
+        return replace(self, planner={**dict(self.planner), **dict(planner)},
+                       human={**dict(self.human), **dict(human)},
+                       world={**dict(self.world), **dict(world)}, **fields)
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d.update(planner=dict(self.planner), human=dict(self.human), world=dict(self.world))
+        return d
 
     def delay_s(self) -> float:
         if self.decision_delay_s is not None:
@@ -104,8 +79,7 @@ class EpisodeConfig:
     def planner_config(self):
         """The planner's PlannerConfig: planner.yaml with this episode's changes."""
         from hrc_planner.config import PlannerConfig
-        changes = {p: getattr(self, f) for f, p in _PLANNER_FIELDS.items() if getattr(self, f) is not None}
-        changes.update(dict(self.planner))
+        changes = {"time_budget_s": 0.0, **dict(self.planner)}
         changes.update(scenario=self.scenario, seed=self.seed,
                        algorithm="greedy" if self.algorithm == "none" else self.algorithm,
                        cache_dir=self.cache_dir or "")
@@ -114,14 +88,12 @@ class EpisodeConfig:
     def human_values(self) -> dict:
         from hrc_sim.config import node_defaults
         v = node_defaults("human")
-        v.update({p: getattr(self, f) for f, p in _HUMAN_FIELDS.items() if getattr(self, f) is not None})
         v.update(dict(self.human))
         return v
 
     def world_values(self) -> dict:
         from hrc_sim.config import node_defaults
         v = node_defaults("world")
-        v.update({p: getattr(self, f) for f, p in _WORLD_FIELDS.items() if getattr(self, f) is not None})
         v.update(dict(self.world))
         return v
 
@@ -293,7 +265,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
         world.close()
     ms = summary["min_separation_m"]
     return EpisodeResult(
-        config=asdict(cfg), done=bool(summary["done"]),
+        config=cfg.as_dict(), done=bool(summary["done"]),
         completion_time_s=summary["completion_time_s"],
         cans_by_agent=summary["cans_by_agent"], taken=summary["taken"],
         contacts=hand_contacts, contacts_scene=scene_contacts, events=events,

@@ -28,16 +28,17 @@ from hrc_planner.pomdp.decision_rules import DecisionRules
 # DESPOT's decision rules: the runner's --[no-]<rule> flags, described by the planner's spec
 DECISION_RULES = {f.name: PLANNER_PARAMS[f.name].description for f in fields(DecisionRules)}
 
-# Hostile humans, each a preset of EpisodeConfig fields; explicit options win.
+# Hostile humans, each a preset of human node parameters (config/human.yaml); explicit
+# options win.
 HUMANS = {
     "nominal": {},
     # goal switches mid-reach: each reach (also a switched one) switches with p = 0.5
     "erratic": {"erratic_switch_prob": 0.5},
     # 2 m/s hands; the planner keeps its nominal 0.5 m/s model of them
-    "fast": {"human_speed": 2.0},
+    "fast": {"speed": 2.0},
     # not the planner's model: curved minimum-jerk reaches (peak 1.875 x the mean speed)
     # that hesitate and double back in 30 % of the reaches
-    "curved": {"human_motion": "minjerk", "human_curvature": 0.3, "hesitate_prob": 0.3},
+    "curved": {"motion": "minjerk", "curvature": 0.3, "hesitate_prob": 0.3},
 }
 
 
@@ -276,29 +277,33 @@ def main(argv=None) -> int:
         return 2
     out = Path(args.out or f"runs/experiments-{time.strftime('%Y%m%d-%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
-    human = dict(HUMANS[args.human])
-    for key, val in (("human_speed", args.human_speed), ("erratic_switch_prob", args.erratic),
-                     ("human_motion", args.human_motion), ("hesitate_prob", args.hesitate),
-                     ("planner_human_speed", args.planner_human_speed)):
-        if val is not None:
-            human[key] = val
+    def given(pairs):
+        return {name: value for name, value in pairs if value is not None}
+
+    human = {**HUMANS[args.human],
+             **given([("speed", args.human_speed), ("noise", args.human_noise),
+                      ("erratic_switch_prob", args.erratic), ("motion", args.human_motion),
+                      ("hesitate_prob", args.hesitate)])}
+    world = given([("safety_enabled", False if args.no_safety else None),
+                   ("retreat_enabled", False if args.no_retreat else None),
+                   ("command_timeout_s", args.command_timeout),
+                   ("safety_human_speed", args.safety_human_speed),
+                   ("safety_reaction_time", args.safety_reaction_time)])
+    planner = given([("trials_per_step", args.trials_per_step),
+                     ("time_budget_s", args.time_per_step), ("num_scenarios", args.scenarios_k),
+                     ("search_depth", args.depth), ("pruning", args.pruning),
+                     ("r_hum", args.r_hum), ("d_hum", args.d_hum),
+                     ("model_human_speed", args.planner_human_speed)]
+                    + [(name, getattr(args, name)) for name in DECISION_RULES])
     try:
-        extra = tuple(parse_assignment(a) for a in args.planner_param)
+        planner.update(parse_assignment(a) for a in args.planner_param)
         seeds = parse_seeds(args.seeds) if args.seeds else episode_seeds(args.seed, args.episodes)
     except ValueError as err:
         print(f"run_experiments: {err}", file=sys.stderr)
         return 2
-    base = EpisodeConfig(
-        scenario=args.scenario, max_time_s=args.max_time,
-        trials_per_step=args.trials_per_step, time_per_step_s=args.time_per_step,
-        num_scenarios=args.scenarios_k, search_depth=args.depth, pruning=args.pruning,
-        r_hum=args.r_hum, d_hum=args.d_hum, human_noise=args.human_noise,
-        cache_dir=args.cache_dir, safety=False if args.no_safety else None,
-        retreat=False if args.no_retreat else None,
-        command_timeout_s=args.command_timeout, safety_human_speed=args.safety_human_speed,
-        safety_reaction_time=args.safety_reaction_time, planner=extra,
-        decision_delay_s=args.decision_delay,
-        **{name: getattr(args, name) for name in DECISION_RULES}, **human)
+    base = EpisodeConfig(scenario=args.scenario, max_time_s=args.max_time,
+                         decision_delay_s=args.decision_delay, cache_dir=args.cache_dir,
+                         planner=planner, human=human, world=world)
     try:
         base.planner_config()
     except ValueError as err:
@@ -324,7 +329,7 @@ def main(argv=None) -> int:
                               f"{'' if args.no_safety or not args.no_retreat else ', no retreat'}")
     doc = {"scenario": args.scenario, "episodes_per_algorithm": args.episodes, "seed": args.seed,
            "human": args.human, "safety": not args.no_safety,
-           "config": {f.name: getattr(base, f.name) for f in fields(base) if f.name not in ("algorithm", "seed")},
+           "config": {k: v for k, v in base.as_dict().items() if k not in ("algorithm", "seed")},
            "planner_config": {k: v for k, v in base.planner_config().as_dict().items()
                               if k not in ("algorithm", "seed")},
            "seeds": seeds,

@@ -7,7 +7,7 @@ from hrc_eval.episode import EpisodeConfig, run_episode
 from hrc_eval.experiments import aggregate, episode_seeds, main
 from hrc_eval.paired import paired_differences
 
-FAST = dict(trials_per_step=4, num_scenarios=16, search_depth=20, max_time_s=60.0)
+FAST = dict(planner={"trials_per_step": 4, "num_scenarios": 16, "search_depth": 20}, max_time_s=60.0)
 
 
 def strip(result):
@@ -109,7 +109,8 @@ def test_the_runner_plans_with_the_shipped_configuration_but_the_wall_time_cap()
     only the load-dependent 70 ms cap is off (documented in hrc_eval.episode)."""
     from hrc_planner.config import PlannerConfig
     assert EpisodeConfig().planner_config() == PlannerConfig.shipped(time_budget_s=0.0)
-    assert EpisodeConfig(trials_per_step=7).planner_config().trials_per_step == 7
+    assert EpisodeConfig(planner={"trials_per_step": 7}).planner_config().trials_per_step == 7
+    assert EpisodeConfig(planner={"time_budget_s": 0.07}).planner_config().time_budget_s == 0.07
 
 
 def test_a_search_command_takes_effect_after_the_decision_delay():

@@ -259,10 +259,9 @@ class ControlLoop:
             # states is too noisy to extrapolate with). Planning at STOP_DECEL_FRACTION of the
             # limit leaves the world room for what this misses, so the arm does not overshoot.
             lag = STOP_LATENCY_S + min(max(age, 0.0), FRESH_JOINT_STATE_S)
-            q_stop, t_stop = inputs.stopping_point(
+            cmd.waypoints, cmd.times = inputs.stopping_path(
                 self.q, self.qdot, self.robot.acceleration_limits, self.robot.joint_lower,
                 self.robot.joint_upper, horizon=lag, decel_fraction=STOP_DECEL_FRACTION)
-            cmd.waypoints, cmd.times = np.asarray([q_stop]), np.asarray([t_stop])
         else:
             remaining = self._remaining_mask()
             hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)

@@ -186,12 +186,15 @@ class Watchdog:
         return edge
 
 
-def stopping_point(q, qdot, a_max, lower, upper, min_time: float = 0.02, accel=None,
-                   horizon: float = 0.0, decel_fraction: float = 0.8,
-                   v_max=None) -> tuple[np.ndarray, float]:
+def stopping_path(q, qdot, a_max, lower, upper, min_time: float = 0.02, accel=None,
+                  horizon: float = 0.0, decel_fraction: float = 0.8, v_max=None,
+                  spacing: float | None = 0.02) -> tuple[np.ndarray, np.ndarray]:
     """The fastest stop along the current joint-space direction: every joint decelerates
     uniformly so all stop together after T = max_j |v_j| / (decel_fraction a_max_j), at
-    q + v T / 2 (clipped to the joint limits). Returns (q_stop, T), T >= min_time.
+    q + v T / 2 (clipped to the joint limits). Returns way points on that constant-deceleration
+    profile about `spacing` s apart, the last at T (T >= min_time; spacing None: that one
+    alone), and their times. A controller that interpolates between way points follows the
+    deceleration; from a single end point it would move at half speed, then brake late.
 
     (q, qdot) is a measurement `horizon` s old by the time the command takes effect: it is
     first carried forward with the measured acceleration `accel` (clipped to a_max), so the
@@ -210,6 +213,19 @@ def stopping_point(q, qdot, a_max, lower, upper, min_time: float = 0.02, accel=N
         v = v + a * h
         if v_max is not None:
             v = np.clip(v, -np.asarray(v_max, float), np.asarray(v_max, float))
-    t = float(np.max(np.abs(v) / (decel_fraction * a_max))) if v.size else 0.0
-    q_stop = np.clip(q + 0.5 * v * t, lower, upper)
-    return q_stop, max(t, min_time)
+    t_stop = float(np.max(np.abs(v) / (decel_fraction * a_max))) if v.size else 0.0
+    points = 1 if not spacing else max(int(math.ceil(t_stop / spacing - 1e-9)), 1)
+    times = np.linspace(0.0, t_stop, points + 1)[1:]
+    # q(t) = q + v t - v t^2 / (2 T): speed v at t = 0, zero at T
+    frac = times / t_stop if t_stop > 0 else np.ones_like(times)
+    path = q + np.outer(frac - 0.5 * frac ** 2, v * t_stop)
+    return np.clip(path, lower, upper), np.maximum(times, min_time * frac)
+
+
+def stopping_point(q, qdot, a_max, lower, upper, min_time: float = 0.02, accel=None,
+                   horizon: float = 0.0, decel_fraction: float = 0.8,
+                   v_max=None) -> tuple[np.ndarray, float]:
+    """The end of stopping_path: (q_stop, T)."""
+    path, times = stopping_path(q, qdot, a_max, lower, upper, min_time, accel, horizon,
+                                decel_fraction, v_max, spacing=None)
+    return path[-1], float(times[-1])

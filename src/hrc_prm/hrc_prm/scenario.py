@@ -239,6 +239,21 @@ def _ident(v, field: str) -> str:
     return v
 
 
+def _entries(raw, field: str, kind: str, keys: set):
+    """(field name, entry, id) of each entry of a non-empty list of mappings with unique ids."""
+    if not isinstance(raw, list) or not raw:
+        raise ScenarioError(f"{field}: expected a non-empty list")
+    seen = set()
+    for i, entry in enumerate(raw):
+        f = f"{field}[{i}]"
+        _keys(entry, f, keys)
+        eid = _ident(entry["id"], f"{f}.id")
+        if eid in seen:
+            raise ScenarioError(f"{f}.id: duplicate {kind} id {eid!r}")
+        seen.add(eid)
+        yield f, entry, eid
+
+
 def scenario_from_dict(data, source: str = "<dict>") -> Scenario:
     """Validate a plain dict (as loaded from YAML) and build a :class:`Scenario`."""
     _keys(data, "scenario", {"name", "table", "robot_base", "cans", "humans", "distances",
@@ -273,18 +288,8 @@ def scenario_from_dict(data, source: str = "<dict>") -> Scenario:
                             f"got {dist.d_far:g}")
     hand_radius = _num(data["hand_radius"], "hand_radius", positive=True)
 
-    cans_raw = data["cans"]
-    if not isinstance(cans_raw, list) or not cans_raw:
-        raise ScenarioError("cans: expected a non-empty list")
     cans = []
-    seen = set()
-    for i, c in enumerate(cans_raw):
-        f = f"cans[{i}]"
-        _keys(c, f, {"id", "position", "radius", "height"})
-        cid = _ident(c["id"], f"{f}.id")
-        if cid in seen:
-            raise ScenarioError(f"{f}.id: duplicate can id {cid!r}")
-        seen.add(cid)
+    for f, c, cid in _entries(data["cans"], "cans", "can", {"id", "position", "radius", "height"}):
         pos_raw = c["position"]
         if isinstance(pos_raw, (list, tuple)) and len(pos_raw) == 2:
             pos = np.append(_vec(pos_raw, f"{f}.position", n=2), top)
@@ -311,18 +316,8 @@ def scenario_from_dict(data, source: str = "<dict>") -> Scenario:
                 raise ScenarioError(f"cans[{i}].position: can {a.id!r} overlaps can {b.id!r} "
                                     f"(wall gap {gap:.3f} m < {MIN_CAN_GAP} m)")
 
-    hum_raw = data["humans"]
-    if not isinstance(hum_raw, list) or not hum_raw:
-        raise ScenarioError("humans: expected a non-empty list")
     humans = []
-    hseen = set()
-    for i, h in enumerate(hum_raw):
-        f = f"humans[{i}]"
-        _keys(h, f, {"id", "start", "dropoff"})
-        hid = _ident(h["id"], f"{f}.id")
-        if hid in hseen:
-            raise ScenarioError(f"{f}.id: duplicate human id {hid!r}")
-        hseen.add(hid)
+    for f, h, hid in _entries(data["humans"], "humans", "human", {"id", "start", "dropoff"}):
         pts = {}
         for key in ("start", "dropoff"):
             p = _vec(h[key], f"{f}.{key}")

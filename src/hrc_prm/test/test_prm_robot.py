@@ -12,16 +12,6 @@ from hrc_prm.robot import (JOINT_NAMES, GRASP_STANDOFF, RobotModel, UnreachableE
 from hrc_prm.scenario import Can, can_grasp_point, list_scenarios, load_scenario
 
 
-@pytest.fixture(scope="module")
-def scen():
-    return load_scenario("default")
-
-
-@pytest.fixture(scope="module")
-def robot(scen):
-    return RobotModel.for_scenario(scen)
-
-
 def test_contract_attributes(robot):
     assert JOINT_NAMES[0] == "shoulder_pan_joint" and len(JOINT_NAMES) == 6
     for name in ("joint_lower", "joint_upper", "velocity_limits", "acceleration_limits", "home"):
@@ -56,21 +46,21 @@ def test_fk_numpy_pinocchio_pybullet_agree(robot, bullet_world):
     np.testing.assert_allclose(robot.fk_ee(Q[3]), ee[3])
 
 
-def test_home_tcp_over_table(robot, scen):
+def test_home_tcp_over_table(robot, scenario):
     p = robot.fk_ee(robot.home)
-    t = scen.table
+    t = scenario.table
     assert t.lower[0] < p[0] < t.upper[0] and p[2] > t.top_z + 0.2
 
 
-def test_capsules_match_pybullet_geometry(robot, scen, bullet_world):
+def test_capsules_match_pybullet_geometry(robot, scenario, bullet_world):
     """The numpy clearance to the table equals pybullet's distance between the URDF shapes
     and a box; to cans (boxes in numpy, cylinders in pybullet) it is a lower bound."""
-    world = bullet_world(robot, scen)
+    world = bullet_world(robot, scenario)
     rng = np.random.default_rng(2)
     Q = rng.uniform(robot.joint_lower, robot.joint_upper, (300, 6))
-    table_only = scen.table
-    mine_table = robot.distance_to_boxes(Q, scene_boxes(scen)[:1])
-    mine_cans = robot.distance_to_boxes(Q, scene_boxes(scen)[1:])
+    table_only = scenario.table
+    mine_table = robot.distance_to_boxes(Q, scene_boxes(scenario)[:1])
+    mine_cans = robot.distance_to_boxes(Q, scene_boxes(scenario)[1:])
     checked = 0
     for q, dt, dc in zip(Q, mine_table, mine_cans):
         world.set_q(q)
@@ -85,7 +75,7 @@ def test_capsules_match_pybullet_geometry(robot, scen, bullet_world):
             assert dc <= pc + 2e-3
             assert dc >= pc - 0.033 * (math.sqrt(2) - 1) - 2e-3
     assert checked > 100
-    assert table_only is scen.table
+    assert table_only is scenario.table
 
 
 def _seg(rng, n):
@@ -137,19 +127,19 @@ def test_distance_to_sphere(robot):
     np.testing.assert_allclose(one_pose, dd)
 
 
-def test_scene_distance_exclude_and_batch(robot, scen):
-    q = robot.ik_grasp(scen.can("can_4"))
-    d_all = robot.distance_to_scene(q, scen)
-    d_ex = robot.distance_to_scene(q, scen, exclude_can="can_4")
+def test_scene_distance_exclude_and_batch(robot, scenario):
+    q = robot.ik_grasp(scenario.can("can_4"))
+    d_all = robot.distance_to_scene(q, scenario)
+    d_ex = robot.distance_to_scene(q, scenario, exclude_can="can_4")
     assert d_ex >= d_all
-    assert d_all >= scen.distances.d_obs
+    assert d_all >= scenario.distances.d_obs
     Q = np.stack([q, robot.home])
-    np.testing.assert_allclose(robot.distance_to_scene(Q, scen),
-                               [d_all, robot.distance_to_scene(robot.home, scen)])
+    np.testing.assert_allclose(robot.distance_to_scene(Q, scenario),
+                               [d_all, robot.distance_to_scene(robot.home, scenario)])
     # a configuration reaching into the table is negative
     q_low = q.copy()
     q_low[1] += 0.6
-    assert robot.distance_to_scene(q_low, scen) < 0
+    assert robot.distance_to_scene(q_low, scenario) < 0
 
 
 @pytest.mark.parametrize("name", list_scenarios())
@@ -167,13 +157,13 @@ def test_ik_reaches_every_can(name):
         assert np.linalg.norm(robot.fk_ee(q) - can_grasp_point(can)) < s.distances.d_g - 0.02
 
 
-def test_side_grasp_for_an_outer_can(robot, scen):
-    can = scen.can("can_0")
+def test_side_grasp_for_an_outer_can(robot, scenario):
+    can = scenario.can("can_0")
     q = robot.ik_grasp(can, approach="side")
     p, R = robot.fk_tcp_pose(q)
     assert abs(R[2, 2]) < 1e-2      # tool horizontal
-    assert np.linalg.norm(p - can_grasp_point(can)) < scen.distances.d_g
-    assert robot.is_valid(q, scen)
+    assert np.linalg.norm(p - can_grasp_point(can)) < scenario.distances.d_g
+    assert robot.is_valid(q, scenario)
 
 
 def test_unreachable_can_names_it(robot):

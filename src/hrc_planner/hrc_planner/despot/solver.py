@@ -33,12 +33,15 @@ import numpy as np
 from .model import Model
 
 
-@dataclass
+@dataclass(frozen=True)
 class DespotConfig:
     """Search parameters; defaults are those of the C++ DESPOT."""
 
+    #: K, the sampled scenarios the tree is built on
     num_scenarios: int = 500
+    #: D, the deepest belief node a trial explores
     search_depth: int = 90
+    #: a trial descends while a child's excess uncertainty exceeds xi times the root gap
     xi: float = 0.95
     #: pruning constant lambda (0 disables regularization)
     pruning: float = 0.0
