@@ -100,6 +100,7 @@ def rest_after(joints, t_kill: float) -> tuple[float | None, float]:
 
 # A dead human silences the belief tracker too (it publishes a belief per hand point), so
 # either of the planner's watchdogs may be the first to brake: both are the watchdog's stop.
+@pytest.mark.realtime
 @pytest.mark.parametrize("victim,reason", [("human", ("stale hand", "stale belief")),
                                            ("belief_tracker", ("stale belief",)),
                                            ("planner", None)],

@@ -6,6 +6,7 @@ import math
 import subprocess
 
 import numpy as np
+import pytest
 from builtin_interfaces.msg import Time
 from hrc_msgs.msg import PlannerStatus, TaskStatus
 from sensor_msgs.msg import JointState
@@ -108,6 +109,7 @@ def test_planner_rejects_an_unknown_algorithm(ros_graph):
     assert "algorithm='magic'" in p.output() and "despot" in p.output()
 
 
+@pytest.mark.realtime
 def test_planner_watchdogs_and_input_checks_with_scripted_inputs(ros_graph):
     """The planner alone, fed by the test: it brakes until /scene arrives, plans while joint
     states, hand and belief flow, brakes (and counts a watchdog firing) when the belief or the

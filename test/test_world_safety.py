@@ -7,6 +7,7 @@ import threading
 import time
 
 import numpy as np
+import pytest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
@@ -165,6 +166,7 @@ def test_the_arm_stops_for_a_hand_on_its_path_and_resumes_when_it_leaves(ros_gra
         stream.stop()
 
 
+@pytest.mark.realtime
 def test_dead_man_stops_the_arm_when_the_command_stream_stops(ros_graph):
     g = ros_graph
     events = g.collect("/safety/events", SafetyEvent, qos=reliable(100))

@@ -86,16 +86,12 @@ class EpisodeConfig:
         return PlannerConfig.shipped(**changes)
 
     def human_values(self) -> dict:
-        from hrc_sim.config import node_defaults
-        v = node_defaults("human")
-        v.update(dict(self.human))
-        return v
+        from hrc_sim.config import node_values
+        return node_values("human", dict(self.human))
 
     def world_values(self) -> dict:
-        from hrc_sim.config import node_defaults
-        v = node_defaults("world")
-        v.update(dict(self.world))
-        return v
+        from hrc_sim.config import node_values
+        return node_values("world", dict(self.world))
 
 
 @dataclass

@@ -305,7 +305,7 @@ def main(argv=None) -> int:
                          decision_delay_s=args.decision_delay, cache_dir=args.cache_dir,
                          planner=planner, human=human, world=world)
     try:
-        base.planner_config()
+        base.planner_config(), base.human_values(), base.world_values()
     except ValueError as err:
         print(f"run_experiments: {err}", file=sys.stderr)
         return 2

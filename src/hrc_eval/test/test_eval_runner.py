@@ -130,3 +130,17 @@ def test_no_planner_leaves_the_table_to_the_human():
     assert r.done and r.cans_by_agent["robot"] == 0 and r.decisions == 0
     assert [t["by"] for t in r.taken] == ["human"] * 6
     assert all(a["t"] < b["t"] for a, b in zip(r.taken, r.taken[1:]))
+
+
+def test_node_parameter_changes_are_checked_against_the_nodes_specs():
+    """An episode changes parameters by the nodes' names: a misspelt name or a wrong type is
+    refused with the node named, not ignored."""
+    from hrc_common.node_runner import UsageError
+    assert EpisodeConfig(human={"speed": 2}).human_values()["speed"] == 2.0
+    assert EpisodeConfig(world={"safety_enabled": False}).world_values()["safety_enabled"] is False
+    with pytest.raises(UsageError, match="human node: unknown parameters \\['sped'\\]"):
+        EpisodeConfig(human={"sped": 2.0}).human_values()
+    with pytest.raises(UsageError, match="world node: parameter dt: expected float"):
+        EpisodeConfig(world={"dt": "fast"}).world_values()
+    with pytest.raises(UsageError, match="unknown parameters \\['trials'\\]"):
+        EpisodeConfig(planner={"trials": 3}).planner_config()

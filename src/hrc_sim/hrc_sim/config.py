@@ -9,19 +9,28 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-import yaml
-
+from hrc_common.node_runner import UsageError
+from hrc_common.params import check, config_path, load_defaults, load_spec, spec_path
 from hrc_sim.human import HumanParams
-from hrc_common.params import config_path
 from hrc_sim.retreat import RetreatParams
 from hrc_sim.safety import SafetyParams
 from hrc_sim.world import WorldParams
 
 
 def node_defaults(node: str) -> dict[str, Any]:
-    """The shipped parameter values of the `world` or `human` node."""
-    data = yaml.safe_load(config_path("hrc_sim", node, __file__).read_text()) or {}
-    return dict((data.get("/**") or {}).get("ros__parameters") or {})
+    """The shipped parameter values of the `world` or `human` node, typed by its spec."""
+    return load_defaults(config_path("hrc_sim", node, __file__),
+                         load_spec(spec_path("hrc_sim", node, __file__)))
+
+
+def node_values(node: str, changes: Mapping[str, Any] = {}) -> dict[str, Any]:
+    """The shipped values with `changes`, each checked against the node's spec (an unknown
+    name or a wrong type raises hrc_common.params.UsageError)."""
+    try:
+        checked = check(load_spec(spec_path("hrc_sim", node, __file__)), changes)
+    except UsageError as err:
+        raise UsageError(f"{node} node: {err}") from None
+    return {**node_defaults(node), **checked}
 
 
 def world_params(p: Mapping[str, Any]) -> WorldParams:
