@@ -75,31 +75,10 @@ def evaluate(scenario: str, reaches: int, seed: int, source: str = "auto", dt: f
     return out
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="evaluate_belief", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenario", default="default", help="scenario name (default: default)")
-    ap.add_argument("--reaches", type=int, default=600, help="number of reaches (default 600)")
-    ap.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
-    ap.add_argument("--source", default="auto", choices=("auto", "hrc_sim", "model"),
-                    help="episode source: hrc_sim's human core, reach_model, or auto")
-    ap.add_argument("--dt", type=float, default=0.1, help="hand point period, s (default 0.1)")
-    ap.add_argument("--noise", type=float, default=0.01,
-                    help="hand noise, m/sqrt(s) (default 0.01, hrc_sim's default)")
-    ap.add_argument("--beta", type=float, default=None, help="override the shipped beta")
-    ap.add_argument("--fixed-beta", action="store_true",
-                    help="do not adapt beta to the estimated hand noise")
-    ap.add_argument("--robot-period", type=float, default=0.0,
-                    help="stand-in robot: a random remaining can leaves every this many s "
-                         "(hrc_sim source; the hand retargets when it loses its can)")
-    ap.add_argument("--json", help="also write the full result to this file")
-    a = ap.parse_args(argv)
-    params = InferenceParams()
-    if a.beta is not None:
-        params = params.with_(beta=a.beta)
-    if a.fixed_beta:
-        params = params.with_(adapt_to_noise=False)
+def _evaluate_and_print(a, scenario: str, params: InferenceParams) -> dict:
+    """One scenario's evaluation: printed as a table and a JSON summary line, and returned."""
     t0 = time.perf_counter()
-    res = evaluate(a.scenario, a.reaches, a.seed, a.source, a.dt, a.noise, params,
+    res = evaluate(scenario, a.reaches, a.seed, a.source, a.dt, a.noise, params,
                    a.robot_period)
     res["timing"] = time_updates(24)
     res["seconds"] = time.perf_counter() - t0
@@ -116,9 +95,6 @@ def main(argv=None) -> int:
     tm = res["timing"]
     print(f"update with {tm['goals']} goals: mean {tm['mean_us']:.1f} us, p50 {tm['p50_us']:.1f} "
           f"us, p99 {tm['p99_us']:.1f} us ({tm['updates']} updates)")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(res, f, indent=1)
     ioc = ms["ioc"]
     summary = {
         "scenario": res["scenario"], "source": res["source"], "reaches": ioc["reaches"],
@@ -134,6 +110,44 @@ def main(argv=None) -> int:
         "beta": params.beta, "adapt_to_noise": params.adapt_to_noise,
     }
     print(json.dumps(summary))
+    return res
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="evaluate_belief", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="default",
+                    help="scenario name, or several comma-separated (default: default)")
+    ap.add_argument("--reaches", type=int, default=600, help="number of reaches (default 600)")
+    ap.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
+    ap.add_argument("--source", default="auto", choices=("auto", "hrc_sim", "model"),
+                    help="episode source: hrc_sim's human core, reach_model, or auto")
+    ap.add_argument("--dt", type=float, default=0.1, help="hand point period, s (default 0.1)")
+    ap.add_argument("--noise", type=float, default=0.01,
+                    help="hand noise, m/sqrt(s) (default 0.01, hrc_sim's default)")
+    ap.add_argument("--beta", type=float, default=None, help="override the shipped beta")
+    ap.add_argument("--fixed-beta", action="store_true",
+                    help="do not adapt beta to the estimated hand noise")
+    ap.add_argument("--robot-period", type=float, default=0.0,
+                    help="stand-in robot: a random remaining can leaves every this many s "
+                         "(hrc_sim source; the hand retargets when it loses its can)")
+    ap.add_argument("--json", help="also write the full results to this file: "
+                                   "{evaluations: [one per scenario], provenance}")
+    a = ap.parse_args(argv)
+    params = InferenceParams()
+    if a.beta is not None:
+        params = params.with_(beta=a.beta)
+    if a.fixed_beta:
+        params = params.with_(adapt_to_noise=False)
+    evaluations = []
+    for scenario in [x.strip() for x in a.scenario.split(",") if x.strip()]:
+        res = _evaluate_and_print(a, scenario, params)
+        evaluations.append(res)
+    if a.json:
+        from hrc_common.provenance import provenance
+        with open(a.json, "w") as f:
+            json.dump({"evaluations": evaluations,
+                       "provenance": provenance(["evaluate_belief", *(sys.argv[1:] if argv is None
+                                                                      else argv)])}, f, indent=1)
     return 0
 
 
