@@ -119,6 +119,10 @@ class EpisodeResult:
     taken: list = field(default_factory=list)   # [{"id", "by", "t"}] in the order taken
     planner_watchdogs: int = 0       # the control loop's input watchdogs that fired
     trials_mean: float = 0.0         # DESPOT trials per decision
+    # the fastest joint's speed as a fraction of its limit, over the world's steps in which
+    # the arm moves: median and 90th percentile (how close the motion comes to the limits)
+    arm_speed_fraction_p50: float = 0.0
+    arm_speed_fraction_p90: float = 0.0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -216,6 +220,8 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     delay_steps = max(0, int(round(cfg.delay_s() / dt)))
     plan = cfg.algorithm != "none"   # none: no planner, the arm holds its pose (run_stack's none)
     pending = None          # (step at which the search returns, request, decision)
+    speed_fractions = []
+    v_limit = np.asarray(world.velocity_limits, float)
     k = 0
     try:
         while not world.done and world.elapsed < cfg.max_time_s:
@@ -242,6 +248,8 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
                 send(out)
             res = world.step()                # the world node's tick
             k += 1
+            if world.moving:
+                speed_fractions.append(float(np.max(np.abs(world.joint_velocities) / v_limit)))
             if not world.moving and any(e.kind == 0 and e.agent_b in human_ids for e in res.events):
                 standing_contacts += 1
             if res.taken:
@@ -272,4 +280,6 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
         contacts_arm_standing=standing_contacts, protective_stops=int(se["protective_stops"]),
         speed_reductions=int(se["speed_reductions"]), watchdog=int(se["watchdog"]),
         retreats=int(se["retreats"]), planner_watchdogs=loop.watchdog_firings(),
-        trials_mean=float(np.mean(loop.trials)) if loop.trials else 0.0)
+        trials_mean=float(np.mean(loop.trials)) if loop.trials else 0.0,
+        arm_speed_fraction_p50=float(np.percentile(speed_fractions, 50)) if speed_fractions else 0.0,
+        arm_speed_fraction_p90=float(np.percentile(speed_fractions, 90)) if speed_fractions else 0.0)

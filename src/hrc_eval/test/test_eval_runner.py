@@ -144,3 +144,11 @@ def test_node_parameter_changes_are_checked_against_the_nodes_specs():
         EpisodeConfig(world={"dt": "fast"}).world_values()
     with pytest.raises(UsageError, match="unknown parameters \\['trials'\\]"):
         EpisodeConfig(planner={"trials": 3}).planner_config()
+
+
+def test_the_arm_speed_while_moving_is_reported_as_a_fraction_of_the_limit():
+    """The robot alone (the person's first reach an hour away) clears the table; the
+    fastest joint's speed while moving is a fraction of its limit, p90 above the median."""
+    r = run_episode(EpisodeConfig(algorithm="greedy", seed=0, human={"start_delay": 3600.0}))
+    assert r.done and r.cans_by_agent["robot"] == 6
+    assert 0.0 < r.arm_speed_fraction_p50 <= r.arm_speed_fraction_p90 <= 1.0 + 1e-9

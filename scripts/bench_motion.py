@@ -1,0 +1,134 @@
+#!/usr/bin/env python3
+"""scripts/bench_motion.py: how fast the arm moves when it has the table to itself (table + JSON).
+
+For each scenario and seed, the headless runner (hrc_eval.episode, the shipped loop and
+world) runs the greedy planner with the person kept at their start (the first reach an hour
+away), so the robot clears the table alone. It reports:
+
+- the fastest joint's speed while the arm moves, as a fraction of its limit (median, p90);
+- the robot-alone completion time;
+- two time-optimal references on the same roadmap paths, in the order the robot took the
+  cans (TOPP-RA under the joint velocity and acceleration limits, from and to rest):
+  `through nodes`, one smooth path through every roadmap node of the whole tour (it may cut
+  corners, so it is a bound the straight edges cannot beat), and `stop at nodes`, each
+  straight edge on its own, at rest at every node (what following the edges exactly with
+  no blending costs). The robot takes a can when it passes its grasp point, without a dwell.
+
+Run with the workspace sourced: `source install/setup.bash; .venv/bin/python
+scripts/bench_motion.py`. A benchmark, not a test: the figures are the motion's, not the
+machine's, but they change with the planner.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def toppra_time(waypoints: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> float:
+    """TOPP-RA's time-optimal duration, from rest to rest, of the spline through the way
+    points (parametrised by cumulative joint-space length)."""
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+    ta.setup_logging("WARNING")
+    seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-9])
+    waypoints, seg = waypoints[keep], seg[seg > 1e-9]
+    if len(waypoints) < 2:
+        return 0.0
+    ss = np.concatenate([[0.0], np.cumsum(seg)])
+    path = ta.SplineInterpolator(ss, waypoints, bc_type="clamped")
+    inst = algo.TOPPRA([constraint.JointVelocityConstraint(v_max),
+                        constraint.JointAccelerationConstraint(a_max)], path,
+                       parametrizer="ParametrizeConstAccel",
+                       gridpoints=np.linspace(0.0, ss[-1], max(100, 20 * len(ss))))
+    traj = inst.compute_trajectory(0.0, 0.0)
+    if traj is None:
+        raise RuntimeError("TOPP-RA found no parametrisation")
+    return float(traj.duration)
+
+
+def tour_nodes(roadmap, start_node: int, order: list[str]) -> list[np.ndarray]:
+    """Roadmap node indices of each leg: start -> first can -> ... in the order taken."""
+    legs, at = [], start_node
+    for cid in order:
+        g = roadmap.goal_index(cid)
+        legs.append(roadmap.path_to_goal(g, at))
+        at = int(roadmap.goal_nodes[g])
+    return legs
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="scripts/bench_motion.py",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenarios", default="default,cans12,cans24",
+                    help="comma-separated scenario names or paths")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="episodes per scenario (seeds 0..N-1; with the person standing still "
+                         "the robot's tour is the same for every seed)")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "motion.json"),
+                    help="write the results as JSON here")
+    args = ap.parse_args(argv)
+
+    from hrc_common.provenance import provenance
+    from hrc_eval.episode import EpisodeConfig, get_setup, run_episode
+
+    rows = []
+    for name in [s.strip() for s in args.scenarios.split(",") if s.strip()]:
+        per = []
+        for seed in range(args.seeds):
+            cfg = EpisodeConfig(scenario=name, algorithm="greedy", seed=seed,
+                                human={"start_delay": 3600.0})
+            r = run_episode(cfg)
+            setup = get_setup(cfg)
+            rm, robot = setup.roadmap, setup.robot
+            order = [t["id"] for t in r.taken if t["by"] == "robot"]
+            legs = tour_nodes(rm, int(rm.start_node), order)
+            through = np.vstack([robot.home[None]] + [rm.nodes[leg[1:]] for leg in legs])
+            edges = [(rm.nodes[a], rm.nodes[b]) for leg in legs for a, b in zip(leg[:-1], leg[1:])]
+            stop = sum(toppra_time(np.stack([a, b]), robot.velocity_limits,
+                                   robot.acceleration_limits) for a, b in edges)
+            per.append({
+                "seed": seed, "done": r.done, "robot_cans": len(order),
+                "completion_time_s": r.completion_time_s,
+                "speed_fraction_p50": r.arm_speed_fraction_p50,
+                "speed_fraction_p90": r.arm_speed_fraction_p90,
+                "bound_through_nodes_s": toppra_time(through, robot.velocity_limits,
+                                                     robot.acceleration_limits),
+                "bound_stop_at_nodes_s": stop, "roadmap_edges": len(edges)})
+        done = [p for p in per if p["done"]]
+        mean = (lambda key: statistics.fmean(p[key] for p in done) if done else None)
+        rows.append({"scenario": name, "episodes": len(per), "done": len(done),
+                     "completion_time_mean_s": mean("completion_time_s"),
+                     "speed_fraction_p50_mean": mean("speed_fraction_p50"),
+                     "speed_fraction_p90_mean": mean("speed_fraction_p90"),
+                     "bound_through_nodes_mean_s": mean("bound_through_nodes_s"),
+                     "bound_stop_at_nodes_mean_s": mean("bound_stop_at_nodes_s"),
+                     "episodes_detail": per})
+    print(f"{'scenario':<10}{'done':>6}{'alone s':>9}{'speed p50':>10}{'speed p90':>10}"
+          f"{'through nodes s':>16}{'stop at nodes s':>16}{'alone / through':>16}")
+    for r in rows:
+        if not r["done"]:
+            print(f"{r['scenario']:<10}{0:>3}/{r['episodes']:<2}  (no episode finished)")
+            continue
+        print(f"{r['scenario']:<10}{r['done']:>3}/{r['episodes']:<2}"
+              f"{r['completion_time_mean_s']:>9.2f}{r['speed_fraction_p50_mean']:>10.2f}"
+              f"{r['speed_fraction_p90_mean']:>10.2f}{r['bound_through_nodes_mean_s']:>16.2f}"
+              f"{r['bound_stop_at_nodes_mean_s']:>16.2f}"
+              f"{r['completion_time_mean_s'] / r['bound_through_nodes_mean_s']:>16.2f}")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps({"results": rows, "provenance": provenance(
+        ["scripts/bench_motion.py", *(sys.argv[1:] if argv is None else argv)])}, indent=1) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
