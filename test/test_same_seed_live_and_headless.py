@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from harness import reliable
 from hrc_msgs.msg import TaskStatus
 
@@ -13,6 +15,7 @@ from hrc_eval.episode import EpisodeConfig, run_episode
 SEED = 11
 
 
+@pytest.mark.realtime
 def test_the_live_human_repeats_the_runner_episode_of_its_seed(ros_graph, tmp_path):
     g = ros_graph
     summary = tmp_path / "world.json"

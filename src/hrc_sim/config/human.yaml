@@ -18,5 +18,5 @@
     curvature: 0.25              # minjerk: sideways bow, fraction of the reach length
     hesitate_prob: 0.0           # minjerk: probability a reach stops and doubles back
     rate_hz: 50.0                # hand points per second (fixed step 1/rate_hz)
-    max_catchup_steps: 5         # steps run in one tick when the timer lags wall time
+    max_catchup_steps: 25        # steps run in one tick when the timer lags wall time (0.5 s)
     log_throttle_s: 2.0          # s between repeated log lines of one kind

@@ -4,7 +4,7 @@
     scenario: "default"          # hrc_prm scenario name or path to a scenario YAML
     dt: 0.01                     # s, fixed simulation step
     rate_hz: 100.0               # timer rate; /joint_states is published once per tick
-    max_catchup_steps: 5         # steps run in one tick when the timer lags wall time
+    max_catchup_steps: 50        # steps run in one tick when the timer lags wall time (0.5 s)
     status_rate_hz: 5.0          # /task_status (also published on every change)
     markers_rate_hz: 10.0        # /markers
     diagnostics_rate_hz: 1.0     # /diagnostics (also published after a rejected input)
