@@ -221,11 +221,3 @@ def stopping_path(q, qdot, a_max, lower, upper, min_time: float = 0.02, accel=No
     path = q + np.outer(frac - 0.5 * frac ** 2, v * t_stop)
     return np.clip(path, lower, upper), np.maximum(times, min_time * frac)
 
-
-def stopping_point(q, qdot, a_max, lower, upper, min_time: float = 0.02, accel=None,
-                   horizon: float = 0.0, decel_fraction: float = 0.8,
-                   v_max=None) -> tuple[np.ndarray, float]:
-    """The end of stopping_path: (q_stop, T)."""
-    path, times = stopping_path(q, qdot, a_max, lower, upper, min_time, accel, horizon,
-                                decel_fraction, v_max, spacing=None)
-    return path[-1], float(times[-1])

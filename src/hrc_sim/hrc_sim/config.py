@@ -7,6 +7,7 @@ episode runs the world and the person that the live graph runs. No rclpy.
 """
 from __future__ import annotations
 
+import functools
 from typing import Any, Mapping
 
 from hrc_common.node_runner import UsageError
@@ -17,17 +18,27 @@ from hrc_sim.safety import SafetyParams
 from hrc_sim.world import WorldParams
 
 
+@functools.lru_cache(maxsize=None)
+def _spec(node: str) -> tuple:
+    """The `world` or `human` node's parameter specification (read once per process)."""
+    return tuple(load_spec(spec_path("hrc_sim", node, __file__)))
+
+
+@functools.lru_cache(maxsize=None)
+def _defaults(node: str) -> tuple:
+    return tuple(load_defaults(config_path("hrc_sim", node, __file__), _spec(node)).items())
+
+
 def node_defaults(node: str) -> dict[str, Any]:
     """The shipped parameter values of the `world` or `human` node, typed by its spec."""
-    return load_defaults(config_path("hrc_sim", node, __file__),
-                         load_spec(spec_path("hrc_sim", node, __file__)))
+    return dict(_defaults(node))
 
 
 def node_values(node: str, changes: Mapping[str, Any] = {}) -> dict[str, Any]:
     """The shipped values with `changes`, each checked against the node's spec (an unknown
     name or a wrong type raises hrc_common.params.UsageError)."""
     try:
-        checked = check(load_spec(spec_path("hrc_sim", node, __file__)), changes)
+        checked = check(_spec(node), changes)
     except UsageError as err:
         raise UsageError(f"{node} node: {err}") from None
     return {**node_defaults(node), **checked}
