@@ -34,11 +34,11 @@ def node_defaults(node: str) -> dict[str, Any]:
     return dict(_defaults(node))
 
 
-def node_values(node: str, changes: Mapping[str, Any] = {}) -> dict[str, Any]:
+def node_values(node: str, changes: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The shipped values with `changes`, each checked against the node's spec (an unknown
     name or a wrong type raises hrc_common.params.UsageError)."""
     try:
-        checked = check(_spec(node), changes)
+        checked = check(_spec(node), changes or {})
     except UsageError as err:
         raise UsageError(f"{node} node: {err}") from None
     return {**node_defaults(node), **checked}
