@@ -13,6 +13,8 @@ away), so the robot clears the table alone. It reports:
   corners, so it is a bound the straight edges cannot beat), and `stop at nodes`, each
   straight edge on its own, at rest at every node (what following the edges exactly with
   no blending costs). The robot takes a can when it passes its grasp point, without a dwell.
+  For each reference it also gives the fastest joint's speed fraction while moving (median
+  over evenly timed samples): what a time-optimal motion on these paths reaches at best.
 
 Run with the workspace sourced: `source install/setup.bash; .venv/bin/python
 scripts/bench_motion.py`. A benchmark, not a test: the figures are the motion's, not the
@@ -31,9 +33,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def toppra_time(waypoints: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> float:
+def toppra_profile(waypoints: np.ndarray, v_max: np.ndarray, a_max: np.ndarray,
+                   samples: int = 2000) -> tuple[float, np.ndarray]:
     """TOPP-RA's time-optimal duration, from rest to rest, of the spline through the way
-    points (parametrised by cumulative joint-space length)."""
+    points (parametrised by cumulative joint-space length), and the fastest joint's speed as
+    a fraction of its limit at `samples` evenly spaced times of that profile."""
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
@@ -42,7 +46,7 @@ def toppra_time(waypoints: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> 
     keep = np.concatenate([[True], seg > 1e-9])
     waypoints, seg = waypoints[keep], seg[seg > 1e-9]
     if len(waypoints) < 2:
-        return 0.0
+        return 0.0, np.zeros(0)
     ss = np.concatenate([[0.0], np.cumsum(seg)])
     path = ta.SplineInterpolator(ss, waypoints, bc_type="clamped")
     inst = algo.TOPPRA([constraint.JointVelocityConstraint(v_max),
@@ -52,7 +56,19 @@ def toppra_time(waypoints: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> 
     traj = inst.compute_trajectory(0.0, 0.0)
     if traj is None:
         raise RuntimeError("TOPP-RA found no parametrisation")
-    return float(traj.duration)
+    t = np.linspace(0.0, traj.duration, samples)
+    fraction = np.max(np.abs(traj(t, 1)) / v_max, axis=1)
+    return float(traj.duration), fraction
+
+
+def moving_fractions(fractions: list[np.ndarray], floor: float = 0.02) -> tuple[float, float]:
+    """Median and p90 of the fastest joint's speed fraction where it exceeds `floor` (the
+    arm moves), over evenly timed samples."""
+    f = np.concatenate(fractions) if fractions else np.zeros(0)
+    f = f[f > floor]
+    if not f.size:
+        return 0.0, 0.0
+    return float(np.median(f)), float(np.percentile(f, 90))
 
 
 def tour_nodes(roadmap, start_node: int, order: list[str]) -> list[np.ndarray]:
@@ -93,16 +109,23 @@ def main(argv=None) -> int:
             legs = tour_nodes(rm, int(rm.start_node), order)
             through = np.vstack([robot.home[None]] + [rm.nodes[leg[1:]] for leg in legs])
             edges = [(rm.nodes[a], rm.nodes[b]) for leg in legs for a, b in zip(leg[:-1], leg[1:])]
-            stop = sum(toppra_time(np.stack([a, b]), robot.velocity_limits,
-                                   robot.acceleration_limits) for a, b in edges)
+            v_max, a_max = robot.velocity_limits, robot.acceleration_limits
+            stops = [toppra_profile(np.stack([a, b]), v_max, a_max) for a, b in edges]
+            through_s, through_f = toppra_profile(through, v_max, a_max)
+            through_p50, through_p90 = moving_fractions([through_f])
+            stop_p50, stop_p90 = moving_fractions([f for _, f in stops])
             per.append({
                 "seed": seed, "done": r.done, "robot_cans": len(order),
                 "completion_time_s": r.completion_time_s,
                 "speed_fraction_p50": r.arm_speed_fraction_p50,
                 "speed_fraction_p90": r.arm_speed_fraction_p90,
-                "bound_through_nodes_s": toppra_time(through, robot.velocity_limits,
-                                                     robot.acceleration_limits),
-                "bound_stop_at_nodes_s": stop, "roadmap_edges": len(edges)})
+                "bound_through_nodes_s": through_s,
+                "bound_through_nodes_speed_fraction_p50": through_p50,
+                "bound_through_nodes_speed_fraction_p90": through_p90,
+                "bound_stop_at_nodes_s": sum(t for t, _ in stops),
+                "bound_stop_at_nodes_speed_fraction_p50": stop_p50,
+                "bound_stop_at_nodes_speed_fraction_p90": stop_p90,
+                "roadmap_edges": len(edges)})
         done = [p for p in per if p["done"]]
         mean = (lambda key: statistics.fmean(p[key] for p in done) if done else None)
         rows.append({"scenario": name, "episodes": len(per), "done": len(done),
@@ -111,9 +134,14 @@ def main(argv=None) -> int:
                      "speed_fraction_p90_mean": mean("speed_fraction_p90"),
                      "bound_through_nodes_mean_s": mean("bound_through_nodes_s"),
                      "bound_stop_at_nodes_mean_s": mean("bound_stop_at_nodes_s"),
+                     "bound_through_nodes_speed_fraction_p50_mean":
+                         mean("bound_through_nodes_speed_fraction_p50"),
+                     "bound_stop_at_nodes_speed_fraction_p50_mean":
+                         mean("bound_stop_at_nodes_speed_fraction_p50"),
                      "episodes_detail": per})
     print(f"{'scenario':<10}{'done':>6}{'alone s':>9}{'speed p50':>10}{'speed p90':>10}"
-          f"{'through nodes s':>16}{'stop at nodes s':>16}{'alone / through':>16}")
+          f"{'through nodes s':>16}{'stop at nodes s':>16}{'alone / through':>16}"
+          f"{'through p50':>12}{'stop p50':>10}")
     for r in rows:
         if not r["done"]:
             print(f"{r['scenario']:<10}{0:>3}/{r['episodes']:<2}  (no episode finished)")
@@ -122,7 +150,9 @@ def main(argv=None) -> int:
               f"{r['completion_time_mean_s']:>9.2f}{r['speed_fraction_p50_mean']:>10.2f}"
               f"{r['speed_fraction_p90_mean']:>10.2f}{r['bound_through_nodes_mean_s']:>16.2f}"
               f"{r['bound_stop_at_nodes_mean_s']:>16.2f}"
-              f"{r['completion_time_mean_s'] / r['bound_through_nodes_mean_s']:>16.2f}")
+              f"{r['completion_time_mean_s'] / r['bound_through_nodes_mean_s']:>16.2f}"
+              f"{r['bound_through_nodes_speed_fraction_p50_mean']:>12.2f}"
+              f"{r['bound_stop_at_nodes_speed_fraction_p50_mean']:>10.2f}")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"results": rows, "provenance": provenance(
         ["scripts/bench_motion.py", *(sys.argv[1:] if argv is None else argv)])}, indent=1) + "\n")
