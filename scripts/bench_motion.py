@@ -23,7 +23,6 @@ machine's, but they change with the planner.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 from pathlib import Path
@@ -93,7 +92,7 @@ def main(argv=None) -> int:
                     help="write the results as JSON here")
     args = ap.parse_args(argv)
 
-    from hrc_common.provenance import provenance
+    from hrc_common.provenance import write_results
     from hrc_eval.episode import EpisodeConfig, get_setup, run_episode
 
     rows = []
@@ -153,10 +152,7 @@ def main(argv=None) -> int:
               f"{r['completion_time_mean_s'] / r['bound_through_nodes_mean_s']:>16.2f}"
               f"{r['bound_through_nodes_speed_fraction_p50_mean']:>12.2f}"
               f"{r['bound_stop_at_nodes_speed_fraction_p50_mean']:>10.2f}")
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps({"results": rows, "provenance": provenance(
-        ["scripts/bench_motion.py", *(sys.argv[1:] if argv is None else argv)])}, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_results(args.out, rows, "scripts/bench_motion.py", argv)
     return 0
 
 

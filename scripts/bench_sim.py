@@ -8,7 +8,6 @@ hand-arm distance. A benchmark script, not a timed test: the figures depend on t
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
@@ -64,11 +63,8 @@ def main(argv=None) -> int:
         print(f"{r['scenario']:<12}{r['cans']:>5}{r['humans']:>4}{r['done']:>3}/{r['episodes']:<2}"
               f"{ct:>18}{r['steps_per_s']:>9.0f}{r['episode_wall_mean_s']:>10.2f}"
               f"{r['min_separation_m']:>10.3f}")
-    from hrc_common.provenance import provenance
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps({"results": rows, "provenance": provenance(
-        ["scripts/bench_sim.py", *(sys.argv[1:] if argv is None else argv)])}, indent=2) + "\n")
-    print(f"wrote {args.out}")
+    from hrc_common.provenance import write_results
+    write_results(args.out, rows, "scripts/bench_sim.py", argv, indent=2)
     return 0
 
 

@@ -29,3 +29,17 @@ def provenance(argv: list[str] | None = None) -> dict:
     return {"command": " ".join([name] + [shlex.quote(a) for a in argv[1:]]),
             "commit": git_commit(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "loadavg": [round(x, 2) for x in os.getloadavg()]}
+
+
+def write_results(path: Path | str, results, script: str, argv: list[str] | None = None,
+                  indent: int = 1) -> Path:
+    """Write a benchmark's JSON, {"results": ..., "provenance": ...}, with the command as
+    `script` and its arguments (argv None: this process's); says where on stdout."""
+    import json
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    args = sys.argv[1:] if argv is None else list(argv)
+    out.write_text(json.dumps({"results": results, "provenance": provenance([script, *args])},
+                              indent=indent) + "\n")
+    print(f"wrote {out}")
+    return out
