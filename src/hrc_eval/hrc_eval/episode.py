@@ -206,7 +206,8 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
 
     def send(cmd):
         if cmd is not None and not isinstance(cmd, PlanRequest) and cmd.waypoints is not None:
-            world.command_trajectory(names, list(zip(cmd.waypoints, cmd.times)))
+            vel = cmd.velocities if cmd.velocities is not None else [[]] * len(cmd.times)
+            world.command_trajectory(names, list(zip(cmd.waypoints, cmd.times, vel)))
 
     publish_scene(0.0)
     loop.on_joint_state(names, world.joint_positions, world.joint_velocities, 0.0, 0.0)

@@ -231,7 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
         else:
             ap.add_argument(flag, type=typ, default=None, help=text)
     ap.add_argument("--planner-param", "-P", action="append", default=[], metavar="NAME=VALUE",
-                    help="any other parameter of config/planner.yaml, e.g. -P lookahead_steps=4")
+                    help="any other parameter of config/planner.yaml, e.g. -P num_particles=300")
     ap.add_argument("--decision-delay", type=float, default=None,
                     help="s from a control step to its command taking effect (default: as the "
                          "live node, 0.04 s for DESPOT and the oracle, 0 for the baselines)")

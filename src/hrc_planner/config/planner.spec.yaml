@@ -128,11 +128,6 @@ model_human_noise:
   description: hand noise in the planner's model of the human, m/sqrt(s)
   range: [0.0, 1.0]
 
-lookahead_steps:
-  type: int
-  description: control steps of motion per commanded trajectory
-  range: [1, 100]
-
 hand_timeout_s:
   type: float
   description: 'brake when no valid hand point arrived for this long, s (0: off)'
@@ -152,12 +147,6 @@ watchdog_period_s:
   type: float
   description: 'node: period of the input-age watchdog between control steps, s'
   range: [0.001, 10.0]
-
-watchdog_stop:
-  type: str
-  description: 'brake on stale input: fastest (all joints together at 0.75 of their acceleration limits,
-    along the current motion) | path (the planner''s stopping path)'
-  choices: [fastest, path]
 
 max_stamp_age_s:
   type: float

@@ -32,7 +32,6 @@
     # The planner's model of the hand (hrc_sim's nominal human).
     model_human_speed: 0.5
     model_human_noise: 0.01
-    lookahead_steps: 3
     # Watchdogs (brake on stale input). The human publishes hand points at 50 Hz and the
     # belief tracker a belief per hand point: 0.1 s is 5 missed messages and leaves time to
     # stop within 0.3 s of a source dying when the arm is slow (from full speed the
@@ -41,7 +40,6 @@
     joint_timeout_s: 0.3
     belief_timeout_s: 0.1
     watchdog_period_s: 0.02
-    watchdog_stop: fastest
     # Input checks: stamps, workspace of the hand (the table grown by the margin, up to the
     # height above the table top), throttle of the rejection log lines.
     max_stamp_age_s: 1.0

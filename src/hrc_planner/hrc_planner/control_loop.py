@@ -22,9 +22,6 @@ import numpy as np
 from hrc_planner import inputs
 from hrc_planner.pomdp.planners import Decision, PlannerInput, align_to_now
 
-FRESH_JOINT_STATE_S = 0.12   # a watchdog stop is computed only from a joint state this recent
-STOP_LATENCY_S = 0.02        # from sending a stop to the world executing it (assumed)
-STOP_DECEL_FRACTION = 0.75   # of the acceleration limit, planned for a watchdog stop
 MAX_ALIGN_S = 0.5            # a trajectory is shifted by at most this (its planning + input age)
 HAND_VELOCITY_GAIN = 0.3     # low-pass weight of the newest hand velocity sample
 HAND_VELOCITY_MAX_GAP_S = 0.5  # hand points further apart than this do not make a velocity
@@ -32,11 +29,13 @@ HAND_VELOCITY_MAX_GAP_S = 0.5  # hand points further apart than this do not make
 
 @dataclass
 class Command:
-    """What to send after a loop call: a trajectory (None: nothing to send) and the status."""
+    """What to send after a loop call: a trajectory (None: nothing to send; no way points:
+    the world's stop) and the status."""
     action: str                        # "move_to_goal" | "retreat" | "brake"
     target: int = -1                   # can index, -1 for none
     waypoints: np.ndarray | None = None  # (M, 6) joint positions
     times: np.ndarray | None = None    # (M,) seconds from now
+    velocities: np.ndarray | None = None  # (M, 6) joint velocities at the way points
     planning_time_s: float = 0.0
     stats: dict = field(default_factory=dict)
     reason: str = ""
@@ -62,7 +61,7 @@ class ControlLoop:
                  event: Callable[[str, str], object] = lambda _w, _d: None):
         cfg = self.cfg = stack.config
         self.stack = stack
-        self.planner = stack.planner      # used here for the stopping path (watchdog_stop=path)
+        self.planner = stack.planner
         self.robot = stack.robot
         self.scenario = stack.scenario
         self.log = log
@@ -89,7 +88,7 @@ class ControlLoop:
             self.dogs[f"hand.{h}"] = inputs.Watchdog(f"hand.{h}", cfg.hand_timeout_s)
             self.dogs[f"belief.{h}"] = inputs.Watchdog(f"belief.{h}", cfg.belief_timeout_s)
         self.counters = {"decisions": 0, "brakes": 0, "stale_brakes": 0, "watchdog_brakes": 0,
-                         "deferred_brakes": 0, "voided_decisions": 0, "overruns": 0}
+                         "voided_decisions": 0, "overruns": 0}
         self.rejections = inputs.Rejections(log, period=cfg.log_throttle_s)
         self.decision_times: list[float] = []   # planning time of each decision, s
         self.latencies: list[float] = []        # request to completion on the loop's clock, s
@@ -97,7 +96,6 @@ class ControlLoop:
         self.armed = False          # watchdog firings count from here (see stale_reason)
         self.episode_started: bool | None = None   # the world's word, when there is a world
         self.braking = False        # a stale-input brake was sent and nothing moved since
-        self.brake_pending = ""     # a brake waiting for a joint state fresh enough to stop from
         self.last_brake_at = -math.inf
         self.in_flight: PlanRequest | None = None
         self._seq = 0
@@ -105,8 +103,8 @@ class ControlLoop:
 
     # -- inputs -----------------------------------------------------------------------------
     def on_joint_state(self, names: Sequence[str], position, velocity, stamp: float,
-                       now: float) -> Command | None:
-        """A /joint_states message; returns a brake that waited for a fresh joint state."""
+                       now: float) -> None:
+        """A /joint_states message."""
         cfg = self.cfg
         res = inputs.check_joint_state(names, position, velocity, stamp, now, self.joint_names,
                                        self.robot.joint_lower, self.robot.joint_upper,
@@ -116,11 +114,6 @@ class ControlLoop:
             return None
         self.q, self.qdot, self.joint_stamp = res.q, res.qdot, float(stamp)
         self.dogs["joint_state"].feed(now)
-        if self.brake_pending and not self.braking:
-            reason = self.stale_reason(now)
-            if reason:
-                return self.brake(reason, now)
-            self.brake_pending = ""
         return None
 
     def on_hand(self, h: str, point, frame_id: str, stamp: float, now: float) -> None:
@@ -215,7 +208,7 @@ class ControlLoop:
     def watchdog(self, now: float) -> Command | None:
         """Between control steps (also while a search runs): brake at once on stale input."""
         reason = self.stale_reason(now)
-        if reason and not self.braking and not self.brake_pending:
+        if reason and not self.braking:
             self.counters["watchdog_brakes"] += 1
             return self.brake(reason, now)
         return None
@@ -232,44 +225,16 @@ class ControlLoop:
 
     # -- brakes -------------------------------------------------------------------------------
     def brake(self, reason: str, now: float) -> Command:
-        """The stop along the current motion, sent once per stale spell: sending it again each
-        step from a slightly older joint state would pull the stopping arm back and forth.
-        Nothing is sent before the first joint state, nor from one too old to stop from."""
+        """The world's stop (an empty trajectory: the fastest stop within the limits from the
+        arm's own state, along its motion), sent once per stale spell. It needs no joint
+        state, so it is sent even before the first one and from a stalled process."""
         cmd = Command("brake", reason=reason)
-        if self.q is None or self.braking:
+        if self.braking:
             return cmd
-        age = now - (self.joint_stamp if self.joint_stamp is not None else -math.inf)
-        if age > FRESH_JOINT_STATE_S:
-            # The last joint state is too old (this process or the world stalled): a stop
-            # computed from it could send the arm back to where it was. Brake from the next
-            # joint state instead (on_joint_state).
-            if not self.brake_pending:
-                self.counters["deferred_brakes"] += 1
-                self._warn("deferred_brakes", f"braking on the next joint state ({reason}): "
-                                              f"the last one is too old to stop from")
-            self.brake_pending = reason
-            return cmd
-        self.brake_pending = ""
         self.counters["stale_brakes"] += 1
         self._warn("stale_brakes", f"braking: {reason}")
-        if self.cfg.watchdog_stop == "fastest":
-            # From where the arm will be when the world takes the command: the joint state is
-            # up to FRESH_JOINT_STATE_S old, delivery and the world's next step take a few ms
-            # more (carried forward at the measured speed: an acceleration from two joint
-            # states is too noisy to extrapolate with). Planning at STOP_DECEL_FRACTION of the
-            # limit leaves the world room for what this misses, so the arm does not overshoot.
-            lag = STOP_LATENCY_S + min(max(age, 0.0), FRESH_JOINT_STATE_S)
-            cmd.waypoints, cmd.times = inputs.stopping_path(
-                self.q, self.qdot, self.robot.acceleration_limits, self.robot.joint_lower,
-                self.robot.joint_upper, horizon=lag, decel_fraction=STOP_DECEL_FRACTION)
-        else:
-            remaining = self._remaining_mask()
-            hands = [self.hands[h] if self.hands[h] is not None else np.full(3, 1e3)
-                     for h in self.human_ids]
-            dec = self.planner.stop(PlannerInput(self.q.copy(), hands, remaining,
-                                                 [remaining.astype(float)] * len(hands),
-                                                 qdot=self.qdot), reason)
-            cmd.waypoints, cmd.times = dec.waypoints, dec.times
+        cmd.waypoints, cmd.times = np.zeros((0, len(self.joint_names))), np.zeros(0)
+        cmd.velocities = np.zeros((0, len(self.joint_names)))
         self.braking = True
         self.last_brake_at = now
         return cmd
@@ -318,9 +283,9 @@ class ControlLoop:
         late = min(max(now - request.planned_at, 0.0), MAX_ALIGN_S)
         waypoints, times = align_to_now(decision.waypoints, decision.times, late)
         self.braking = False
-        self.brake_pending = ""
         return Command(decision.kind, decision.target, waypoints, times, decision.planning_time_s,
-                       dict(decision.stats), decision.stats.get("reason", ""))
+                       dict(decision.stats), decision.stats.get("reason", ""),
+                       np.zeros_like(waypoints))
 
     def abandon(self, request: PlanRequest, reason: str, now: float) -> Command:
         """A search that cannot finish (its worker died): count it and brake."""

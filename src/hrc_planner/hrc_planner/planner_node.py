@@ -66,8 +66,8 @@ class PlannerNode(Node):
             raise UsageError(str(err)) from err
         log = self.get_logger()
         log.info(f"loading scenario {cfg.scenario!r} and its roadmap")
-        # The search has a planner of its own; this one only computes stopping paths.
-        self.stack = build_stack(cfg, log=log.info, warm_up=cfg.watchdog_stop == "path")
+        # The search has a planner of its own; the control loop needs only its inputs.
+        self.stack = build_stack(cfg, log=log.info, warm_up=False)
         self.executor_kind = cfg.executor
         # One lock orders every call into the loop: the executor's callbacks and the
         # decider's result thread.
@@ -178,8 +178,10 @@ class PlannerNode(Node):
             msg = JointTrajectory()
             msg.header.stamp = self.get_clock().now().to_msg()
             msg.joint_names = list(self.loop.joint_names)
-            for q, t in zip(cmd.waypoints, cmd.times):
-                pt = JointTrajectoryPoint(positions=[float(x) for x in q])
+            vel = cmd.velocities if cmd.velocities is not None else [[]] * len(cmd.times)
+            for q, t, v in zip(cmd.waypoints, cmd.times, vel):
+                pt = JointTrajectoryPoint(positions=[float(x) for x in q],
+                                          velocities=[float(x) for x in v])
                 pt.time_from_start = Duration(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))
                 msg.points.append(pt)
             self.pub_traj.publish(msg)

@@ -64,6 +64,9 @@ JOINT_UPPER = np.array([2.0, 0.0, 2.8, 1.0, math.pi, math.pi])
 # (full speed in 0.5 s) is our choice, below what the UR controller accepts for movej.
 VELOCITY_LIMITS = np.full(6, math.pi)
 ACCELERATION_LIMITS = np.full(6, 2 * math.pi)
+# Jerk is not on the datasheet either: 100 x the acceleration limit reaches it in 0.01 s (one
+# world step), so a start or a stop costs a / (2 j) = 5 ms more than a trapezoid in speed.
+JERK_LIMITS = 100.0 * ACCELERATION_LIMITS
 # Home: upper arm up, forearm forward, tool pointing down over the table.
 HOME = np.array([0.0, -1.9, 1.9, -1.5708, -1.5708, 0.0])
 UR5E_MASSES = (4.0, 3.761, 8.058, 2.846, 1.37, 1.3, 0.365)
@@ -170,6 +173,7 @@ class RobotModel:
         self.joint_upper = JOINT_UPPER.copy()
         self.velocity_limits = VELOCITY_LIMITS.copy()
         self.acceleration_limits = ACCELERATION_LIMITS.copy()
+        self.jerk_limits = JERK_LIMITS.copy()
         self.home = HOME.copy()
         self.tool_length = TOOL_LENGTH
         self.capsules = CAPSULES

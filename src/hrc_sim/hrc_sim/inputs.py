@@ -79,8 +79,8 @@ def check_point_derivatives(k: int, n_joints: int, velocities: Sequence[float],
                             tolerance: float = 1e-6) -> InputError | None:
     """Optional velocities / accelerations of point k: count, finiteness, speed limit.
 
-    The world executes positions only; a sender whose velocities break the limits or are
-    malformed is not trusted with the positions either.
+    Checked before the core sees the message, so that a sender whose velocities break the
+    limits or are malformed is not trusted with the positions either.
     """
     for name, vals in (("velocities", velocities), ("accelerations", accelerations)):
         vals = list(vals)

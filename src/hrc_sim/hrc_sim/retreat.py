@@ -41,7 +41,6 @@ class RetreatParams:
     lead_time: float = 0.6              # s: ... or within its closing speed times this
     keep_out: float = 0.10              # m: a hand within this clearance triggers, closing or not
     scene_margin: float = 0.05          # m: below this table/can clearance do not approach them
-    lookahead: float = 0.3              # s: each step commands the direction this far ahead
     fd_step: float = 1e-3               # rad: finite-difference step of the gradient
     closing_speed: float = 0.05         # m/s: hand speed toward the arm that counts as closing
     margin: float = 0.10                # m: hands this far beyond `distance` end the retreat
@@ -51,12 +50,12 @@ class RetreatParams:
 
     def validated(self) -> "RetreatParams":
         for name in ("distance", "lead_time", "keep_out", "closing_speed", "margin", "separating_tolerance",
-                     "spacing", "scene_margin", "lookahead", "fd_step"):
+                     "spacing", "scene_margin", "fd_step"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"RetreatParams.{name} must be finite and >= 0, got {v!r}")
-        if self.spacing <= 0 or self.lookahead <= 0 or self.fd_step <= 0 or int(self.history) < 2:
-            raise ValueError("RetreatParams: spacing, lookahead and fd_step must be > 0 and "
+        if self.spacing <= 0 or self.fd_step <= 0 or int(self.history) < 2:
+            raise ValueError("RetreatParams: spacing and fd_step must be > 0 and "
                              "history >= 2")
         return self
 

@@ -123,7 +123,10 @@ class World:
         self.velocity_limits = np.asarray(self.robot.velocity_limits, dtype=float)
         self.acceleration_limits = np.asarray(self.robot.acceleration_limits, dtype=float)
         self.home = np.asarray(self.robot.home, dtype=float)
-        self._tracker = Tracker(self.home, self.velocity_limits, self.acceleration_limits, self.dt)
+        self.jerk_limits = np.asarray(self.robot.jerk_limits, dtype=float)
+        self._tracker = Tracker(self.home, self.velocity_limits, self.acceleration_limits,
+                                self.jerk_limits, self.dt)
+        self._pending: tuple[float, Trajectory] | None = None   # (start time, trajectory)
         self.grasp_points = {c.id: np.asarray(can_grasp_point(c), dtype=float)
                              for c in scenario.cans}
         self.human_ids = [h.id for h in scenario.humans]
@@ -246,23 +249,49 @@ class World:
         self.close()
 
     # -- inputs ----------------------------------------------------------------------------
-    def command_trajectory(self, joint_names: Sequence[str], points) -> Trajectory:
-        """Execute `points` [(positions, time_from_start s)] from now, replacing any motion.
+    def command_trajectory(self, joint_names: Sequence[str], points,
+                           start_in: float = 0.0) -> Trajectory | None:
+        """Execute `points` [(positions, time_from_start s[, velocities[, accelerations]])],
+        replacing any motion, from `start_in` s from now (the message's header stamp; 0 or
+        less: now, with the times still counted from the stamp). An empty trajectory is a stop.
 
         Invalid input raises TrajectoryError, is counted in `rejected`, and (by default) the
         arm stops; the world keeps running.
         """
+        if len(points) == 0:     # as joint_trajectory_controller: an empty trajectory stops
+            self._last_command = self.elapsed
+            self._pending = None
+            if not (self.retreat is not None and self.retreat.active):
+                self._tracker.hold()
+            self._resume_from_watchdog()
+            return None
         try:
-            traj = validate(joint_names, points, self.joint_names, self.lower, self.upper)
+            traj = validate(joint_names, points, self.joint_names, self.lower, self.upper,
+                            velocity_limits=self.velocity_limits,
+                            acceleration_limits=self.acceleration_limits)
         except TrajectoryError as err:
             self.reject("trajectory", err.field, str(err))
             if self.params.stop_on_reject:
+                self._pending = None
                 self._tracker.hold()
             raise
         self._last_command = self.elapsed
+        start_in = float(start_in) if math.isfinite(start_in) else 0.0
+        if start_in > 1e-9:
+            self._pending = (self.elapsed + start_in, traj)
+            return traj
+        if start_in < 0:
+            traj = Trajectory(times=np.maximum(traj.times + start_in, 0.0) + 1e-12 * np.arange(
+                len(traj.times)), positions=traj.positions, velocities=traj.velocities,
+                accelerations=traj.accelerations)
+        self._pending = None
+        self._begin(traj)
+        return traj
+
+    def _begin(self, traj: Trajectory) -> None:
         if self.retreat is not None and self.retreat.active:
             self.deferred_commands += 1  # the retreat has the arm; the next command after it
-            return traj
+            return
         self._tracker.start(traj)
         if self.hands and self.safety.params.enabled:  # judge the new motion before it starts
             ids = list(self.hands)
@@ -270,14 +299,17 @@ class World:
             q = self._tracker.q
             self._monitor(q, vn, np.array([self.hands[h] for h in ids]), ids,
                           self.safety.geometry(q, vn))
+        self._resume_from_watchdog()
+
+    def _resume_from_watchdog(self) -> None:
         if self.watchdog_tripped:
             self.watchdog_tripped = False
             self._record(SafetyEvent(self.elapsed, RESUME, "arm", "watchdog", float("nan"),
                                      "commands arrive again after the dead-man stop"))
-        return traj
 
     def hold(self) -> None:
-        """Bring the arm to a stop within its acceleration limits."""
+        """Bring the arm to a stop within its limits."""
+        self._pending = None
         self._tracker.hold()
 
     def set_hand(self, human_id: str, position: Sequence[float], stamp: float | None = None) -> None:
@@ -336,6 +368,10 @@ class World:
         pending = len(self.events)
         t_next = (self.steps + 1) * self.dt
         self._watchdog(t_next)
+        if self._pending is not None and t_next >= self._pending[0] - 1e-9:
+            _, traj = self._pending
+            self._pending = None
+            self._begin(traj)
         self._tracker.step()
         self.elapsed = t_next
         self.steps += 1
@@ -440,9 +476,7 @@ class World:
                 self.elapsed, RETREAT, "arm", ids[k], float(clear.min()),
                 f"hand at {float(clear.min()):.3f} m closing at "
                 f"{float(hand_toward[k].max()):.2f} m/s: retreating ({R.source})"))
-        look = R.params.lookahead
-        tr.start(Trajectory(times=np.array([look]),
-                            positions=np.clip(q + v * look, self.lower, self.upper)[None, :]))
+        tr.move_at(v, self.lower, self.upper)
         return True
 
     def _scene_boxes(self) -> np.ndarray:
@@ -637,6 +671,7 @@ class World:
         q = np.asarray(q, dtype=float)
         self._tracker.q[:] = q
         self._tracker.v[:] = 0.0
+        self._tracker.a[:] = 0.0
         self._tracker.hold()
         if self.retreat is not None:
             self.retreat.reset(q)

@@ -148,10 +148,13 @@ class WorldNode(Node):
                 self.world.hold()
         else:
             points = [(list(pt.positions),
-                       pt.time_from_start.sec + 1e-9 * pt.time_from_start.nanosec)
+                       pt.time_from_start.sec + 1e-9 * pt.time_from_start.nanosec,
+                       list(pt.velocities), list(pt.accelerations))
                       for pt in msg.points]
+            stamp = stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
+            start_in = stamp - self.now_s() if stamp > 0 else 0.0
             try:
-                self.world.command_trajectory(list(msg.joint_names), points)
+                self.world.command_trajectory(list(msg.joint_names), points, start_in)
                 self.accepted_trajectories += 1
             except TrajectoryError as e:  # counted (and the arm stopped) by the core
                 err = e

@@ -209,15 +209,12 @@ def test_a_hand_near_a_standing_arm_is_no_intervention(scenario):
 
 
 def stream_until(world, t_end, pan_to=1.9):
-    """A planner-like stream: every 0.1 s, 0.3 s of path toward pan_to at full speed."""
+    """The planner's protocol: every 0.1 s the whole path (here one way point at rest at
+    pan_to, timed at the limits) from the arm's state."""
     while world.elapsed < t_end - 1e-9:
-        q = world.joint_positions
-        pts = []
-        for k in (1, 2, 3):
-            p = q.copy()
-            p[0] = min(q[0] + math.pi * 0.1 * k, pan_to)
-            pts.append((list(p), 0.1 * k))
-        world.command_trajectory(list(JOINT_NAMES), pts)
+        p = world.joint_positions
+        p[0] = pan_to
+        world.command_trajectory(list(JOINT_NAMES), [(list(p), 0.01, [0.0] * 6)])
         for _ in range(10):
             world.set_hand("human", FAR)
             world.step()
@@ -278,7 +275,7 @@ def test_dead_man_stops_the_arm_when_commands_stop(scenario):
 
 
 def test_a_killed_planner_stream_stops_the_arm(scenario):
-    """The planner's protocol (0.3 s of path every 0.1 s), then silence."""
+    """The planner's protocol (the whole path every 0.1 s), then silence."""
     with World(scenario, params=WorldParams(retreat=NO_RETREAT, command_timeout_s=0.2)) as w:
         start = w.home.copy()
         start[0] = -1.9
@@ -289,5 +286,7 @@ def test_a_killed_planner_stream_stops_the_arm(scenario):
         assert v > 0.9 * math.pi
         while w.moving:
             w.step()
-        # the last command's path ends at rest; the arm brakes from v at the limit
-        assert w.elapsed - t_last <= 0.3 + v / w.acceleration_limits[0] + 2 * w.dt
+        # the dead-man fires 0.2 s after the last command; the arm brakes from v at the
+        # limit, plus the jerk ramp a / j
+        ramp = w.acceleration_limits[0] / w.jerk_limits[0]
+        assert w.elapsed - t_last <= 0.2 + v / w.acceleration_limits[0] + ramp + 2 * w.dt

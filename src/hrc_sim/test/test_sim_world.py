@@ -74,33 +74,118 @@ def test_joint_names_are_matched_by_name(world):
     assert np.allclose(world.joint_positions, target, atol=1e-6)
 
 
-def stream(world, horizon, distance=1.5, period=0.1, speed=math.pi):
-    """A planner-like stream: every period, `horizon` steps of path along joint 0."""
-    end = world.home[0] + distance
-    peak = 0.0
-    while world.elapsed < 5.0 and abs(world.joint_positions[0] - end) > 1e-3:
-        base = world.joint_positions
-        pts = []
-        for k in range(1, horizon + 1):
-            q = base.copy()
-            q[0] = min(base[0] + speed * period * k, end)
-            pts.append((q, period * k))
-        world.command_trajectory(list(JOINT_NAMES), pts)
-        for _ in range(int(round(period / world.dt))):
-            world.step()
-            peak = max(peak, abs(world.joint_velocities[0]))
-    return world.elapsed, peak
+def rest_to_rest(world, distance):
+    """The time-optimal jerk-limited time of joint 0 moving `distance` from rest to rest."""
+    v, a, j = world.velocity_limits[0], world.acceleration_limits[0], world.jerk_limits[0]
+    trapezoid = distance / v + v / a if distance >= v * v / a else 2 * math.sqrt(distance / a)
+    return trapezoid + a / j
 
 
-@pytest.mark.parametrize("horizon, max_time", [(1, 1.25), (2, 1.05), (3, 1.05)])
-def test_streamed_short_commands_need_two_steps_of_path_for_full_speed(world, horizon, max_time):
+@pytest.mark.parametrize("distance", [0.4, 1.5, 3.0])
+def test_whole_path_resent_every_step_is_as_fast_as_one_command(world, distance):
+    """The planner's protocol: every 0.1 s the path from where the arm is; a new command
+    joins the running motion from the arm's state, so the re-sends cost nothing."""
     park_hand(world)
-    t, peak = stream(world, horizon)
-    bound = 2 * math.sqrt(1.5 / world.acceleration_limits[0])  # bang-bang minimum, 0.98 s
-    assert bound - 1e-9 <= t <= max_time
-    assert peak <= world.velocity_limits[0] + 1e-9
-    if horizon == 1:
-        assert t > 1.1, "one step of path per command brakes toward every command's end"
+    start = world.home.copy()
+    start[0] = -1.6
+    world.set_state(start)
+    end = start.copy()
+    end[0] += distance
+    speeds = []
+    while world.elapsed < 5.0 and (world.trajectory_active or world.elapsed < 0.05):
+        if round(world.elapsed / world.dt) % 10 == 0:
+            world.command_trajectory(list(JOINT_NAMES), [(list(end), 0.01, [0.0] * 6)])
+        world.step()
+        speeds.append(abs(world.joint_velocities[0]))
+    bound = rest_to_rest(world, distance)
+    assert bound - 1e-9 <= world.elapsed <= bound + 2 * world.dt
+    assert np.allclose(world.joint_positions, end, atol=1e-9)
+    assert max(speeds) <= world.velocity_limits[0] + 1e-9
+    peak = int(np.argmax(speeds))   # speed rises to its peak, then falls: no stop in between
+    assert np.all(np.diff(speeds[:peak + 1]) >= -1e-9) and np.all(np.diff(speeds[peak:]) <= 1e-9)
+
+
+def test_the_arm_stays_on_the_commanded_straight_segments(world):
+    """Random two-segment paths, re-sent every 0.1 s from where the arm is (as the planner
+    does), and every other one turned back mid-segment: the executed path never leaves the
+    straight segments between the way points, and the limits hold."""
+    park_hand(world)
+    rng = np.random.default_rng(3)
+    worst, vs = 0.0, [world.joint_velocities]
+    names = list(JOINT_NAMES)
+    for trial in range(6):
+        a = world.joint_positions
+        b = np.clip(a + rng.uniform(-0.6, 0.6, 6), world.lower + 0.1, world.upper - 0.1)
+        c = np.clip(b + rng.uniform(-0.6, 0.6, 6), world.lower + 0.1, world.upper - 0.1)
+        rest = [0.0] * 6
+        world.command_trajectory(names, [(list(b), 0.01, rest), (list(c), 0.02, rest)])
+        passed_b, turned, end = False, False, c
+        for k in range(1, 500):
+            q = world.joint_positions
+            passed_b = passed_b or np.allclose(q, b, atol=1e-12)
+            if k % 10 == 0 and world.trajectory_active:
+                if trial % 2 and k == 20 and not passed_b:
+                    turned, end = True, a   # back to a along the same segment
+                    world.command_trajectory(names, [(list(a), 0.01, rest)])
+                elif not turned:
+                    world.command_trajectory(names, ([] if passed_b else [(list(b), 0.01, rest)])
+                                             + [(list(c), 0.02, rest)])
+            world.step()
+            vs.append(world.joint_velocities)
+            worst = max(worst, min(_segment_distance(world.joint_positions, a, b),
+                                   _segment_distance(world.joint_positions, b, c)))
+            if not world.trajectory_active:
+                break
+        assert np.allclose(world.joint_positions, end, atol=1e-9)
+        assert turned == bool(trial % 2)
+    assert worst < 1e-9, f"left the straight segments by {worst:.2e} rad"
+    vs = np.array(vs)
+    assert np.all(np.abs(vs) <= world.velocity_limits + 1e-9)
+    assert np.all(np.abs(np.diff(vs, axis=0)) / world.dt <= world.acceleration_limits * (1 + 1e-6))
+
+
+def _segment_distance(q, p0, p1):
+    d = p1 - p0
+    n = float(d @ d)
+    t = 0.0 if n < 1e-18 else float(np.clip((q - p0) @ d / n, 0.0, 1.0))
+    return float(np.linalg.norm(p0 + t * d - q))
+
+
+def test_an_empty_trajectory_stops_the_arm_at_once(world):
+    park_hand(world)
+    target = world.home + np.array([1.5, 0, 0, 0, 0, 0])
+    world.command_trajectory(list(JOINT_NAMES), [(list(target), 0.01)])
+    for _ in range(40):
+        world.step()
+    v0 = abs(world.joint_velocities[0])
+    assert v0 > 2.0
+    assert world.command_trajectory(list(JOINT_NAMES), []) is None
+    steps = 0
+    while world.moving:
+        world.step()
+        steps += 1
+    a, j = world.acceleration_limits[0], world.jerk_limits[0]
+    assert steps * world.dt <= v0 / a + a / j + 2 * world.dt
+    assert world.joint_positions[0] < target[0] - 0.3 and not world.rejected
+
+
+def test_a_stamped_trajectory_starts_at_its_stamp(world):
+    park_hand(world)
+    target = world.home + np.array([0.3, 0, 0, 0, 0, 0])
+    world.command_trajectory(list(JOINT_NAMES), [(list(target), 0.01)], start_in=0.05)
+    for _ in range(4):
+        world.step()
+        assert not world.moving
+    world.step()
+    assert world.moving
+
+
+def test_velocities_beyond_the_limits_are_refused(world):
+    park_hand(world)
+    fast = [4.0] + [0.0] * 5
+    with pytest.raises(TrajectoryError, match="velocities"):
+        world.command_trajectory(list(JOINT_NAMES), [(list(world.home), 1.0, fast)])
+    assert world.rejected == {"trajectory.points[0].velocities": 1}
 
 
 def bad_trajectories(world):
@@ -114,7 +199,6 @@ def bad_trajectories(world):
         "NaN": (names, [([math.nan] + ok[1:], 1.0)]),
         "inf": (names, [(ok[:5] + [math.inf], 1.0)]),
         "outside limits": (names, [(beyond, 1.0)]),
-        "empty": (names, []),
         "wrong count": (names, [(ok + [0.0], 1.0)]),
         "times not increasing": (names, [(ok, 1.0), (ok, 0.5)]),
     }

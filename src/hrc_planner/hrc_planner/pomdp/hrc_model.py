@@ -136,7 +136,7 @@ class RoadmapArrays:
 
     def __init__(self, nodes, ee, dist, next_hop, goal_nodes, goal_points, velocity_limits,
                  capsule_a, capsule_b, capsule_r, clearance, acceleration_limits=None,
-                 home=None):
+                 home=None, jerk_limits=None):
         """dist, next_hop, goal_nodes: one row per can (G rows). home, optional, is
         (dist_row (N,), next_hop_row (N,), node): the retreat target, appended as row G, so
         the arrays hold G + 1 "targets" while goal_points and node_goal stay per can."""
@@ -153,6 +153,15 @@ class RoadmapArrays:
         self.vmax = np.asarray(velocity_limits, dtype=np.float64)
         self.amax = (np.full_like(self.vmax, np.inf) if acceleration_limits is None
                      else np.asarray(acceleration_limits, dtype=np.float64))
+        self.jmax = (np.full_like(self.vmax, np.inf) if jerk_limits is None
+                     else np.asarray(jerk_limits, dtype=np.float64))
+        # Path acceleration (fraction of the speed limit per second) of the motion law: the
+        # tightest joint's a / v, lowered so that a rest-to-rest edge takes what the world's
+        # jerk-limited tracker takes: a trapezoid plus a / j (a / (2 j) at its start and at
+        # its stop), 1 / alpha = v / a + a / j.
+        ratio = float(np.min(self.amax / self.vmax))
+        delay = float(np.max(self.amax / self.jmax)) if np.all(np.isfinite(self.amax)) else 0.0
+        self.path_accel = 1.0 / (1.0 / ratio + delay) if np.isfinite(ratio) else np.inf
         self.cap_a = np.asarray(capsule_a, dtype=np.float64)   # (N, L, 3)
         self.cap_b = np.asarray(capsule_b, dtype=np.float64)
         self.cap_r = np.asarray(capsule_r, dtype=np.float64)   # (L,)
@@ -172,7 +181,8 @@ class RoadmapArrays:
         points = np.array([can_grasp_point(scenario.can(cid)) for cid in roadmap.goal_ids])
         return cls(roadmap.nodes, roadmap.ee, roadmap.dist, roadmap.next_hop, roadmap.goal_nodes,
                    points, robot.velocity_limits, a, b, r, clearance, robot.acceleration_limits,
-                   home=home_row(roadmap.indptr, roadmap.indices, roadmap.weights, roadmap.start_node))
+                   home=home_row(roadmap.indptr, roadmap.indices, roadmap.weights, roadmap.start_node),
+                   jerk_limits=robot.jerk_limits)
 
     def capsule_clearance(self, points, hand_radius):
         """(N,) clearance (m) of the arm at every roadmap node to the nearest of `points`
@@ -191,21 +201,30 @@ class RoadmapArrays:
         return d - hand_radius
 
     def edge_time(self, u, v):
-        """Seconds to traverse edge u -> v with every joint at most at its speed limit."""
+        """Seconds to traverse edge u -> v at full speed, every joint at most at its limit."""
         return np.max(np.abs(self.nodes[v] - self.nodes[u]) / self.vmax, axis=-1)
+
+    def move_time(self, u, v):
+        """Seconds from rest at u to rest at v along the edge (kernels.rest_to_rest)."""
+        t = np.asarray(self.edge_time(u, v), dtype=float)
+        a = self.path_accel
+        if not np.isfinite(a):
+            return t
+        return np.where(t >= 1.0 / a, t + 1.0 / a, 2.0 * np.sqrt(np.maximum(t, 0.0) / a))
 
     def edge_length(self, u, v):
         return np.linalg.norm(self.nodes[v] - self.nodes[u], axis=-1)
 
     def _path_times(self) -> np.ndarray:
-        """(G, N) seconds along the cached next-hop path to each goal (inf if unreachable)."""
+        """(G, N) seconds along the cached next-hop path to each goal from rest at each node,
+        at rest at every node on the way (inf if unreachable)."""
         g_count, n = self.next_hop.shape
         t = np.full((g_count, n), np.inf)
         rows = np.arange(g_count)
         t[rows, self.goal_nodes] = 0.0
         nxt = self.next_hop
         has = nxt >= 0
-        hop_time = np.where(has, self.edge_time(np.arange(n)[None, :], np.where(has, nxt, 0)), np.inf)
+        hop_time = np.where(has, self.move_time(np.arange(n)[None, :], np.where(has, nxt, 0)), np.inf)
         for _ in range(n):
             cand = hop_time + t[rows[:, None], np.where(has, nxt, 0)]
             new = np.minimum(t, np.where(has, cand, np.inf))
@@ -290,9 +309,9 @@ class HrcModel:
         self._human_cols = L.hands0()
         self._goal_cols = np.array([L.goal(h) for h in range(self.n_humans)], dtype=np.int64)
         self._phase_cols = np.array([L.phase(h) for h in range(self.n_humans)], dtype=np.int64)
-        # Path speed change per step, as a fraction of the speed limit: the joint acceleration
-        # limit over the speed limit (the tightest joint), times dt.
-        self.accel_per_step = float(np.min(roadmap.amax / roadmap.vmax) * self.p.dt)
+        # Path speed change per step, as a fraction of the speed limit: the motion law's path
+        # acceleration (RoadmapArrays.path_accel) times dt.
+        self.accel_per_step = float(roadmap.path_accel * self.p.dt)
         # Steps of a brake from full speed (the stopping test's horizon).
         self._stop_steps = int(np.ceil(1.0 / self.accel_per_step - 1e-9))
         # Fewest steps between two different goals (for the upper bound's later cans).
@@ -458,7 +477,7 @@ class HrcModel:
         return kernels.steps_to_goals(u, v, np.ascontiguousarray(s),
                                       np.ascontiguousarray(states[:, self.layout.SPEED]),
                                       self._time_to_cans, self.rm.nodes, self.rm.vmax, self.p.dt,
-                                      min(self.accel_per_step, 1.0), with_ramp)
+                                      self.accel_per_step, with_ramp)
 
     def default_action(self, states, depth=0, groups=None):
         """The paper's rollout policy: follow the roadmap to a can, stop while a hand is near.

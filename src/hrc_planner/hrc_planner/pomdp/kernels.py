@@ -130,31 +130,112 @@ def _edge_time(nodes, vmax, a, b):
 
 
 @njit(cache=True, nogil=True)
+def rest_to_rest(t_full, alpha):
+    """Seconds to cover `t_full` seconds of full-speed motion from rest to rest, the path
+    speed (a fraction of the line's speed limit) changing at most `alpha` per second: a
+    trapezoid, or a triangle on a short edge. The motion law of the world's tracker on one
+    roadmap edge (hrc_sim.trajectory), with alpha lowered to account for its jerk limit
+    (RoadmapArrays.path_accel)."""
+    if t_full <= 0.0:
+        return 0.0
+    if not math.isfinite(alpha):
+        return t_full
+    if t_full >= 1.0 / alpha:
+        return t_full + 1.0 / alpha
+    return 2.0 * math.sqrt(t_full / alpha)
+
+
+@njit(cache=True, nogil=True)
+def to_rest_time(r, f, alpha):
+    """Seconds from path speed f to rest `r` full-speed seconds ahead (the time-optimal
+    profile of rest_to_rest, started at speed f; a speed too high to stop in r brakes harder)."""
+    if r <= 0.0 or not math.isfinite(alpha):
+        return max(r, 0.0)
+    if f > 0.0 and f * f / (2.0 * alpha) >= r:
+        return 2.0 * r / f
+    peak = min(1.0, math.sqrt(0.5 * f * f + alpha * r))
+    t1 = (peak - f) / alpha
+    d1 = 0.5 * (f + peak) * t1
+    d3 = peak * peak / (2.0 * alpha)
+    return t1 + max(r - d1 - d3, 0.0) / peak + peak / alpha
+
+
+@njit(cache=True, nogil=True)
+def _advance(x, f, t_full, tau, alpha, go):
+    """Move along one edge of t_full full-speed seconds, from x (full-speed seconds covered)
+    at path speed f, for at most tau seconds: toward rest at its end (go) or braking.
+    Returns (x, f, seconds used, arrived at the end)."""
+    r = t_full - x
+    if not math.isfinite(alpha):          # no acceleration limit: full speed, instant stops
+        if not go:
+            return x, 0.0, 0.0, False
+        if tau >= r:
+            return t_full, 0.0, max(r, 0.0), True
+        return x + tau, 1.0, tau, False
+    if not go:
+        t_s = f / alpha
+        if tau >= t_s:
+            x_new = x + f * f / (2.0 * alpha)
+            if x_new >= t_full - 1e-12:
+                return t_full, 0.0, t_s, True
+            return x_new, 0.0, t_s, False
+        return x + f * tau - 0.5 * alpha * tau * tau, f - alpha * tau, tau, False
+    if r <= 1e-12:
+        return t_full, 0.0, 0.0, True
+    if f > 0.0 and f * f / (2.0 * alpha) >= r:
+        a_req = f * f / (2.0 * r)
+        t_s = 2.0 * r / f
+        if tau >= t_s:
+            return t_full, 0.0, t_s, True
+        return x + f * tau - 0.5 * a_req * tau * tau, f - a_req * tau, tau, False
+    peak = min(1.0, math.sqrt(0.5 * f * f + alpha * r))
+    t1 = (peak - f) / alpha
+    d1 = 0.5 * (f + peak) * t1
+    d3 = peak * peak / (2.0 * alpha)
+    d2 = max(r - d1 - d3, 0.0)
+    t2 = d2 / peak
+    t3 = peak / alpha
+    if tau >= t1 + t2 + t3:
+        return t_full, 0.0, t1 + t2 + t3, True
+    if tau <= t1:
+        return x + f * tau + 0.5 * alpha * tau * tau, f + alpha * tau, tau, False
+    if tau <= t1 + t2:
+        return x + d1 + peak * (tau - t1), peak, tau, False
+    t = tau - t1 - t2
+    return x + d1 + d2 + peak * t - 0.5 * alpha * t * t, max(peak - alpha * t, 0.0), tau, False
+
+
+@njit(cache=True, nogil=True)
 def steps_to_goals(u, v, s, f, time_to_goal, nodes, vmax, dt, dv, with_ramp):
     """(K, G) control steps to each can along its cached roadmap path from the arm's place.
 
-    time_to_goal (G, N): seconds from each node at full speed. With `with_ramp` the steps lost
-    ramping up to full speed from path speed f are added, and a can whose path turns back on
-    the current edge first needs the arm to stop (HrcModel.arrival_steps).
+    time_to_goal (G, N): seconds from rest at each node (rest at every node on the way,
+    rest_to_rest per edge). Without `with_ramp` the rest of the current edge counts at full
+    speed (a bound below the truth); with it, the time-optimal profile from path speed f to
+    rest at the edge's end, or, for a can whose path turns back on the current edge, the
+    stop first and the way back from rest (HrcModel.arrival_steps).
     """
     k = u.shape[0]
     n_goals = time_to_goal.shape[0]
     out = np.empty((k, n_goals))
+    alpha = dv / dt
     for i in range(k):
         a, b, t = u[i], v[i], s[i]
         w = _edge_time(nodes, vmax, a, b)
-        ramp_ahead = 0.0
-        ramp_turn = 0.0
+        ahead = (1.0 - t) * w
+        back = t * w
         if with_ramp:
-            ramp_ahead = math.ceil(0.5 * (1.0 - f[i]) / dv - 1e-9)
-            ramp_turn = math.ceil(f[i] / dv + 0.5 / dv - 1e-9)
+            ahead = to_rest_time(ahead, f[i], alpha)
+            if f[i] > 0.0 and math.isfinite(alpha):
+                back = f[i] / alpha + rest_to_rest(back + f[i] * f[i] / (2.0 * alpha), alpha)
+            else:
+                back = rest_to_rest(back, alpha)
         for g in range(n_goals):
-            via_u = time_to_goal[g, a] + t * w
-            via_v = time_to_goal[g, b] + (1.0 - t) * w
-            steps = math.ceil(min(via_u, via_v) / dt - 1e-9)
-            if with_ramp:
-                steps += ramp_turn if (a != b and via_u < via_v) else ramp_ahead
-            out[i, g] = steps
+            if a == b:
+                best = time_to_goal[g, a]
+            else:
+                best = min(time_to_goal[g, a] + back, time_to_goal[g, b] + ahead)
+            out[i, g] = math.ceil(best / dt - 1e-9)
     return out
 
 
@@ -230,17 +311,19 @@ def _paths(tb):
 def _move_arm(x, goal, valid, cols, paths, prm, goal_reward):
     """One control step of the arm of state row x, in place; returns (moved, reward).
 
-    The arm has a path speed f (a fraction of the joint speed limits) that changes by at most
-    dv per step: moving toward a valid target accelerates along its cached path, SB (or
-    moving toward a can that is gone, `valid` False) decelerates along the path of the target
-    it was heading for, and turning back on an edge first brakes to (near) rest. So a brake
-    is not instant, as on the real arm. At a node the arm hops to the next node toward its
-    target (at most max_hops per step); passing the grasp node of a remaining can takes it
-    (reward goal_reward). paths: (nodes, vmax, dist, next_hop, goal_nodes, node_goal) of
-    StepTables.
+    The world's motion law (hrc_sim.trajectory): the arm moves along roadmap edges and comes
+    to rest at every node; on an edge its path speed f (a fraction of the line's speed limit,
+    the fastest joint at its limit at f = 1) follows the time-optimal profile to rest at the
+    edge's end, changing by at most dv per step (_advance). Moving toward a valid target
+    follows its cached path; SB (or moving toward a can that is gone, `valid` False) brakes
+    along the current edge; turning back on an edge first brakes to (near) rest. At a node
+    the arm takes the next hop toward its target (at most max_hops per step); arriving at
+    the grasp node of a remaining can takes it (reward goal_reward). paths: (nodes, vmax,
+    dist, next_hop, goal_nodes, node_goal) of StepTables.
     """
     nodes, vmax, dist, next_hop, goal_nodes, node_goal = paths
     dv, dt = prm.dv, prm.dt
+    alpha = dv / dt
     n_targets = dist.shape[0]
     n_joints = nodes.shape[1]
     cans0 = cols.cans0
@@ -259,55 +342,44 @@ def _move_arm(x, goal, valid, cols, paths, prm, goal_reward):
     back = s * w + dist[g_safe, u]
     turn = valid and (v != u) and back < fwd
     go = valid and ((not turn) or f <= dv + 1e-9)
-    path_goal = goal if go else heading
-    if go:
-        f_new = min(1.0, dv if turn else f + dv)
-    else:
-        f_new = max(0.0, f - dv)
-    if f_new < 1e-9:
-        f_new = 0.0          # no creeping on rounding residue
-    f_start = f
     if go and turn:
         u, v = v, u
         s = 1.0 - s
-        f_start = 0.0
-    # Seconds of limit-speed motion: ramp from f_start to f_new at the acceleration limit,
-    # then hold f_new for the rest of the step (exact for a trapezoidal speed profile).
-    rate = dv / dt
-    t_ramp = min(abs(f_new - f_start) / rate, dt) if math.isfinite(rate) else 0.0
-    budget = 0.5 * (f_start + f_new) * t_ramp + f_new * (dt - t_ramp)
-    active = budget > 1e-12 and path_goal >= 0
-    if not active:
-        budget = 0.0
-        if not go:
-            f_new = 0.0
+        f = 0.0
     u0, v0, s0 = u, v, s
-    pg = min(max(path_goal, 0), n_targets - 1)
+    pg = min(max(goal, 0), n_targets - 1)
+    budget = dt
     for _ in range(prm.max_hops):
-        if not active:
-            break
         if u == v:
-            if u == goal_nodes[pg]:
+            if not go or u == goal_nodes[pg]:
                 break
             nh = next_hop[pg, u]
             if nh < 0:
                 break
             v = nh
             s = 0.0
+            f = 0.0
         t_edge = max(_edge_time(nodes, vmax, u, v), 1e-9)
-        left = (1.0 - s) * t_edge
-        if budget >= left:
-            budget -= left
+        xe, fe, used, arrived = _advance(s * t_edge, f, t_edge, budget, alpha, go)
+        budget -= used
+        if arrived:
             u = v
             s = 0.0
+            f = 0.0
             ng = node_goal[u]
             if ng >= 0 and x[cans0 + ng] > 0.5:
                 x[cans0 + ng] = 0.0
                 reward += goal_reward
+            if not go:
+                break
         else:
-            s += budget / t_edge
-            budget = 0.0
-        active = budget > 1e-12
+            s = min(xe / t_edge, 1.0)
+            f = fe
+            break
+        if budget <= 1e-12:
+            break
+    if f < 1e-9:
+        f = 0.0          # no creeping on rounding residue
     moved = False
     for j in range(n_joints):
         start = nodes[u0, j] + s0 * (nodes[v0, j] - nodes[u0, j])
@@ -318,8 +390,7 @@ def _move_arm(x, goal, valid, cols, paths, prm, goal_reward):
     x[cols.u] = u
     x[cols.v] = v
     x[cols.s] = s
-    # An arm that reached its target node or a dead end is at rest there.
-    x[cols.speed] = f_new if moved else 0.0
+    x[cols.speed] = f if moved else 0.0
     x[cols.heading] = goal if go else heading
     return moved, reward
 

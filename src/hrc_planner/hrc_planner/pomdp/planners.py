@@ -2,7 +2,9 @@
 
 Each planner turns what the robot observes (`PlannerInput`: joint angles, hand points,
 remaining cans, goal beliefs) into a `Decision`: an action of the HRC model and the joint
-waypoints that carry it out over the next control steps. No rclpy: the planner node and the
+way points that carry it out: the whole roadmap path to the target, at rest at every node,
+timed by the motion law the model and the world's tracker share (kernels.rest_to_rest); a
+brake is no way points at all, the world's own stop. No rclpy: the planner node and the
 headless experiment runner call the same code.
 """
 from __future__ import annotations
@@ -15,6 +17,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from hrc_planner.despot.solver import Despot, DespotConfig
+from hrc_planner.pomdp import kernels
 from hrc_planner.pomdp.hrc_model import HrcModel, Phase
 
 ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
@@ -36,27 +39,30 @@ class Decision:
     action: int
     kind: str                          # "move_to_goal" or "brake"
     target: int                        # can index, -1 for brake
-    waypoints: np.ndarray              # (M, 6) joint positions
+    waypoints: np.ndarray              # (M, 6) joint positions (M = 0: stop)
     times: np.ndarray                  # (M,) seconds from now
     planning_time_s: float = 0.0
     stats: dict = field(default_factory=dict)
 
 
-def align_to_now(waypoints, times, elapsed: float, min_time: float = 0.01):
-    """The part of a decision's trajectory still ahead, `elapsed` seconds after the state it
-    was planned from (times from then become times from now).
+def align_to_now(waypoints, times, elapsed: float, min_gap: float = 1e-3):
+    """A decision's trajectory `elapsed` seconds after the state it was planned from: times
+    from then become times from now.
 
-    A search takes most of a control step: sent with its planned times, the trajectory would
-    start a step late, and the tracker, already near the first way point, would crawl toward
-    it. Way points at or before `min_time` from now are dropped; if none is left, the last
-    one stays, due at `min_time` (a stop, where the tracker's limits pace the arm).
+    Every way point stays (dropping one would cut a corner off the collision-checked edges);
+    a way point already due is due at once, and the times stay strictly increasing. The
+    world's tracker goes as fast as it may toward a way point that is late.
     """
     waypoints, times = np.asarray(waypoints, float), np.asarray(times, float)
+    if len(times) == 0:
+        return waypoints.copy(), times.copy()
     ahead = times - max(0.0, float(elapsed))
-    keep = ahead > min_time
-    if not keep.any():
-        return waypoints[-1:].copy(), np.array([min_time])
-    return waypoints[keep].copy(), ahead[keep]
+    out = np.empty_like(ahead)
+    last = 0.0
+    for k, t in enumerate(ahead):
+        last = max(t, last + min_gap)
+        out[k] = last
+    return waypoints.copy(), out
 
 
 class RoadmapLocator:
@@ -111,10 +117,9 @@ class Planner:
 
     name = "base"
 
-    def __init__(self, model: HrcModel, indptr, indices, lookahead_steps: int = 3):
+    def __init__(self, model: HrcModel, indptr, indices):
         self.model = model
         self.locator = RoadmapLocator(model.rm.nodes, indptr, indices)
-        self.lookahead = lookahead_steps
         self.off_roadmap = 0
         self.heading = -1      # the can the last motion command went for
 
@@ -173,44 +178,59 @@ class Planner:
         return int(np.argmin(steps)) if np.isfinite(steps).any() else -1
 
     def waypoints(self, particle, action):
-        """Joint positions along the arm's path for the next control steps of `action`.
-
-        Moving: `lookahead` steps, the world's tracker then follows the path at the limits.
-        Braking: the stopping path until the model's speed reaches zero, so the arm stops on
-        its path instead of being pulled back to where the brake began.
-        """
+        """The roadmap path of `action` from the arm's place in `particle`: (nodes (M, 6),
+        times (M,) s). Every node is a way point at rest, timed as the model moves the arm:
+        the current edge from the arm's path speed (or, turning back, the stop and the way
+        back), then rest to rest along each edge. A brake, or a target the arm is at, is no
+        way points: the world's stop."""
         m = self.model
-        x = particle[None, :].copy()
-        x[0, m.layout.cans] = 1.0
-        for h in range(m.n_humans):
-            x[0, m.layout.hand(h)] = 1e3   # far away: humans play no part in the arm's path
-            x[0, m.layout.phase(h)] = Phase.IDLE
-        pts = []
-        n = self.lookahead if action != m.brake_action else int(np.ceil(1.0 / m.accel_per_step)) + 1
-        for _ in range(max(1, n)):
-            x, _, _, _ = m.step(x, action, np.zeros(1))
-            x[0, m.layout.cans] = 1.0
-            pts.append(m.arm_config(x)[0])
-            if action == m.brake_action and x[0, m.layout.SPEED] <= 0.0:
+        rm = m.rm
+        L = m.layout
+        none = np.zeros((0, rm.nodes.shape[1])), np.zeros(0)
+        if action == m.brake_action or action < 0 or action >= len(rm.goal_nodes):
+            return none
+        u, v = int(particle[L.U]), int(particle[L.V])
+        s, f = float(particle[L.S]), float(particle[L.SPEED])
+        alpha = rm.path_accel
+        goal_node = int(rm.goal_nodes[action])
+        w_len = float(np.linalg.norm(rm.nodes[v] - rm.nodes[u]))
+        t_edge = float(rm.edge_time(u, v)) if u != v else 0.0
+        times, path = [], []
+        if u != v:
+            fwd = (1.0 - s) * w_len + rm.dist[action, v]
+            back = s * w_len + rm.dist[action, u]
+            if back < fwd:
+                # stop, then back from rest (kernels.steps_to_goals)
+                stop = f / alpha if np.isfinite(alpha) and f > 0 else 0.0
+                drift = f * f / (2 * alpha) if np.isfinite(alpha) else 0.0
+                first, t = u, stop + float(kernels.rest_to_rest(s * t_edge + drift, alpha))
+            else:
+                first, t = v, float(kernels.to_rest_time((1.0 - s) * t_edge, f, alpha))
+            path.append(first)
+            times.append(t)
+        else:
+            first, t = u, 0.0
+        node = first
+        while node != goal_node:
+            nxt = int(rm.next_hop[action, node])
+            if nxt < 0:
                 break
-        pts = np.array(pts)
-        keep = np.concatenate([[True], np.any(np.abs(np.diff(pts, axis=0)) > 1e-9, axis=1)])
-        pts = pts[keep]
-        return pts, m.p.dt * np.arange(1, len(pts) + 1)
+            t += float(rm.move_time(node, nxt))
+            path.append(nxt)
+            times.append(t)
+            node = nxt
+        if not path:
+            return none
+        return rm.nodes[path].copy(), np.maximum(np.asarray(times), 1e-3)
 
     def brake(self, q, t0, reason=""):
-        return Decision(self.model.brake_action, "brake", -1, np.asarray(q, float)[None, :].copy(),
-                        np.array([self.model.p.dt]), time.perf_counter() - t0, {"reason": reason})
+        n = np.asarray(q).size
+        return Decision(self.model.brake_action, "brake", -1, np.zeros((0, n)), np.zeros(0),
+                        time.perf_counter() - t0, {"reason": reason})
 
     def finish(self, action, particle, q, t0, stats=None):
         m = self.model
-        if action == m.brake_action and particle[m.layout.SPEED] <= m.accel_per_step + 1e-9:
-            # Slow enough to stop within a step: hold where the arm is. A stopping path from
-            # a small measured speed would end a little ahead, and repeated brakes would make
-            # the arm creep forward (the world counts that as moving).
-            pts, times = np.asarray(q, float)[None, :].copy(), np.array([m.p.dt])
-        else:
-            pts, times = self.waypoints(particle, action)
+        pts, times = self.waypoints(particle, action)
         if action == m.brake_action:
             kind, target = "brake", -1
         elif action == m.home_action:
@@ -222,13 +242,8 @@ class Planner:
         return Decision(int(action), kind, target, pts, times, time.perf_counter() - t0, stats or {})
 
     def stop(self, inp: PlannerInput, reason: str = "") -> Decision:
-        """The brake without planning: the stopping path along the arm's current motion."""
-        t0 = time.perf_counter()
-        probs = [np.asarray(inp.remaining, float)] * self.model.n_humans
-        _, x = self.particles(inp, 1, np.random.default_rng(0), probs)
-        d = self.finish(self.model.brake_action, x[0], inp.q, t0)
-        d.stats["reason"] = reason
-        return d
+        """The brake without planning: the world's stop."""
+        return self.brake(inp.q, time.perf_counter(), reason)
 
     def decide(self, inp: PlannerInput) -> Decision:
         raise NotImplementedError
@@ -380,29 +395,26 @@ class PredictThenActPlanner(Planner):
         while path[-1] != u:
             path.append(int(pred[path[-1]]))
         path = path[::-1]
-        pts, times = self._follow(np.asarray(inp.q, float), m.rm.nodes[path])
+        pts, times = self._follow(np.asarray(inp.q, float), inp.qdot, path)
         return Decision(int(c), "move_to_goal", int(c), pts, times, time.perf_counter() - t0,
                         {"predicted_goals": predicted})
 
-    def _follow(self, q, path_nodes):
-        """Waypoints every dt along q -> path nodes, joints at most at their speed limit."""
+    def _follow(self, q, qdot, path):
+        """The pruned path's nodes as way points at rest, timed by the motion law from the
+        arm's speed (the first leg from where it is to the path's first node after it)."""
         m = self.model
-        pts = []
-        cur = q.copy()
-        queue = list(path_nodes)
-        for _ in range(self.lookahead):
-            budget = m.p.dt
-            while queue and budget > 1e-12:
-                seg = queue[0] - cur
-                t_seg = float(np.max(np.abs(seg) / m.rm.vmax))
-                if t_seg <= budget:
-                    cur = queue.pop(0).copy()
-                    budget -= t_seg
-                else:
-                    cur = cur + seg * (budget / t_seg)
-                    budget = 0.0
-            pts.append(cur.copy())
-        return np.array(pts), m.p.dt * np.arange(1, len(pts) + 1)
+        rm = m.rm
+        nodes = rm.nodes[path]
+        if len(path) > 1 and np.linalg.norm(nodes[0] - q) < 1e-6:
+            nodes, path = nodes[1:], path[1:]
+        f = 0.0 if qdot is None else float(np.clip(np.max(np.abs(qdot) / rm.vmax), 0.0, 1.0))
+        t = float(kernels.to_rest_time(float(np.max(np.abs(nodes[0] - q) / rm.vmax)), f,
+                                       rm.path_accel))
+        times = [t]
+        for a, b in zip(path[:-1], path[1:]):
+            t += float(rm.move_time(a, b))
+            times.append(t)
+        return nodes.copy(), np.maximum(np.asarray(times), 1e-3)
 
 
 def make_planner(algorithm: str, model: HrcModel, roadmap, **kw) -> Planner:
@@ -411,7 +423,7 @@ def make_planner(algorithm: str, model: HrcModel, roadmap, **kw) -> Planner:
         raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
     args = (model, roadmap.indptr, roadmap.indices)
     if algorithm == "greedy":
-        return GreedyPlanner(*args, lookahead_steps=kw.get("lookahead_steps", 3))
+        return GreedyPlanner(*args)
     if algorithm == "predict_then_act":
-        return PredictThenActPlanner(*args, roadmap.weights, lookahead_steps=kw.get("lookahead_steps", 3))
+        return PredictThenActPlanner(*args, roadmap.weights)
     return DespotPlanner(*args, oracle=(algorithm == "oracle"), **kw)
