@@ -283,9 +283,10 @@ class ControlLoop:
         late = min(max(now - request.planned_at, 0.0), MAX_ALIGN_S)
         waypoints, times = align_to_now(decision.waypoints, decision.times, late)
         self.braking = False
-        return Command(decision.kind, decision.target, waypoints, times, decision.planning_time_s,
-                       dict(decision.stats), decision.stats.get("reason", ""),
-                       np.zeros_like(waypoints))
+        return Command(decision.kind, decision.target, waypoints, times,
+                       velocities=np.zeros_like(waypoints),
+                       planning_time_s=decision.planning_time_s, stats=dict(decision.stats),
+                       reason=decision.stats.get("reason", ""))
 
     def abandon(self, request: PlanRequest, reason: str, now: float) -> Command:
         """A search that cannot finish (its worker died): count it and brake."""

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hrc_planner.config import PlannerConfig, build_stack
-from hrc_planner.control_loop import FRESH_JOINT_STATE_S, Command, ControlLoop, PlanRequest
+from hrc_planner.control_loop import Command, ControlLoop, PlanRequest
 from hrc_planner.inputs import SceneObjectIn
 from hrc_planner.pomdp.planners import Decision
 
@@ -57,15 +57,16 @@ def decision_for(loop, request, points=3):
     return Decision(0, "move_to_goal", 0, wp, 0.1 * np.arange(1, points + 1), 0.02, {"trials": 12})
 
 
-def test_it_brakes_until_every_input_has_arrived_and_sends_nothing_without_a_joint_state(stack):
+def test_it_brakes_once_until_every_input_has_arrived(stack):
     f = Feed(stack)
     out = f.loop.step(f.t)
-    assert isinstance(out, Command) and out.action == "brake" and out.waypoints is None
+    assert isinstance(out, Command) and out.action == "brake"
+    assert out.waypoints is not None and out.waypoints.shape == (0, 6)   # the world's stop
     assert "stale joint state" in out.reason and "no scene" in out.reason
     f.joints()
     out = f.loop.step(f.t)
     assert out.action == "brake" and "stale hand human" in out.reason
-    assert out.waypoints is not None          # a stop, from the fresh joint state
+    assert out.waypoints is None              # sent once per stale spell
     f.scene()
     f.hand_and_belief()
     assert isinstance(f.loop.step(f.t), PlanRequest)
@@ -112,8 +113,7 @@ def test_a_stale_hand_brakes_once_along_the_motion_and_fires_its_watchdog(stack)
             break
     assert out is not None and out.action == "brake" and "stale hand human" in out.reason
     assert f.events == ["hand.human"] and f.loop.counters["watchdog_brakes"] == 1
-    step = out.waypoints[0] - f.q            # the stop lies ahead along the current motion
-    assert np.dot(step, f.qdot) > 0 and np.allclose(np.cross(step[:3], f.qdot[:3]), 0, atol=1e-9)
+    assert out.waypoints.shape == (0, 6)     # the world's own stop, along its motion
     f.advance(0.02)
     f.joints()
     assert f.loop.watchdog(f.t) is None      # once per stale spell
@@ -122,17 +122,15 @@ def test_a_stale_hand_brakes_once_along_the_motion_and_fires_its_watchdog(stack)
     assert f.loop.watchdog_firings() == 1
 
 
-def test_a_brake_waits_for_a_joint_state_fresh_enough_to_stop_from(stack):
+def test_a_stalled_process_still_brakes_at_once(stack):
+    """The stop needs no joint state (the world stops from its own), so a loop whose inputs
+    all went old together brakes on the spot."""
     f = Feed(stack)
     f.all()
     f.loop.readiness(f.t)
-    f.advance(FRESH_JOINT_STATE_S + 0.05)    # this process stalled: every input is old
+    f.advance(0.3)                           # this process stalled: every input is old
     out = f.loop.watchdog(f.t)
-    assert out.action == "brake" and out.waypoints is None
-    assert f.loop.brake_pending and f.loop.counters["deferred_brakes"] == 1
-    late = f.joints()                        # the next joint state: the stop goes out from it
-    assert late is not None and late.action == "brake" and late.waypoints is not None
-    assert not f.loop.brake_pending and f.loop.braking
+    assert out.action == "brake" and out.waypoints.shape == (0, 6) and f.loop.braking
 
 
 def test_a_plan_overtaken_by_a_brake_is_void_and_the_next_step_plans_again(stack):

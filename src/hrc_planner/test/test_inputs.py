@@ -162,36 +162,3 @@ def test_watchdog_fires_on_the_fresh_to_stale_edge_only():
     assert d.update(2.2) == "fired" and d.fired == 2
     off = I.Watchdog("x", 0.0)                           # timeout 0: off
     assert off.update(1e9) == "recovered" and not off.is_stale(1e9)
-
-
-def stop_end(*args, **kw):
-    """Where and when the stopping path ends (its last way point)."""
-    path, times = I.stopping_path(*args, spacing=None, **kw)
-    return path[-1], float(times[-1])
-
-
-def test_stopping_point_decelerates_every_joint_together_at_the_limit():
-    a = np.full(6, 2 * math.pi)
-    q = np.zeros(6)
-    v = np.array([math.pi, -math.pi / 2, 0, 0, 0, 0])
-    q_stop, t = stop_end(q, v, a, LO, HI, decel_fraction=1.0)
-    assert t == pytest.approx(0.5)                          # pi / (2 pi)
-    np.testing.assert_allclose(q_stop, [math.pi / 4, -math.pi / 8, 0, 0, 0, 0])
-    q_stop, t = stop_end(q, None, a, LO, HI)        # unknown speed: hold
-    np.testing.assert_allclose(q_stop, q)
-    assert t == 0.02
-    q_stop, _ = stop_end(np.full(6, 6.2), np.full(6, 3.0), a, LO, HI)
-    assert np.all(q_stop <= HI)
-
-
-def test_stopping_point_starts_from_where_the_arm_will_be():
-    a = np.full(6, 2 * math.pi)
-    v = np.array([0.5, 0, 0, 0, 0, 0])
-    acc = np.array([100.0, 0, 0, 0, 0, 0])                  # clipped to the limit
-    q_stop, t = stop_end(np.zeros(6), v, a, LO, HI, accel=acc, horizon=0.02,
-                         decel_fraction=0.8)
-    v_h = 0.5 + 2 * math.pi * 0.02
-    q_h = 0.5 * 0.02 + 0.5 * 2 * math.pi * 0.02 ** 2
-    assert t == pytest.approx(v_h / (0.8 * 2 * math.pi))
-    assert q_stop[0] == pytest.approx(q_h + 0.5 * v_h * t)
-    assert np.all(q_stop[1:] == 0)

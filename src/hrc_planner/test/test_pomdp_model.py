@@ -8,10 +8,13 @@ from hrc_planner.pomdp.hrc_model import HrcModel, HumanMotion, ModelParams, Phas
 from hrc_planner.pomdp import rng as prng
 
 
-def line_roadmap(n=11, spacing=0.2, goals=(4, 10), vmax=np.pi):
-    """Nodes on a line along joint 0 (and the end effector along x, 1 m per rad)."""
+def line_roadmap(n=11, spacing=0.2, goals=(4, 10), vmax=np.pi, xs=None, amax=None):
+    """Nodes on a line along joint 0 (and the end effector along x, 1 m per rad); `xs`
+    places them (long edges), `amax` gives acceleration limits."""
+    xs = np.arange(n) * spacing if xs is None else np.asarray(xs, float)
+    n = len(xs)
     q = np.zeros((n, 6))
-    q[:, 0] = np.arange(n) * spacing
+    q[:, 0] = xs
     ee = np.stack([q[:, 0], np.zeros(n), np.full(n, 0.9)], axis=1)
     goals = np.array(goals)
     dist = np.abs(q[None, :, 0] - q[goals][:, None, 0])
@@ -22,7 +25,8 @@ def line_roadmap(n=11, spacing=0.2, goals=(4, 10), vmax=np.pi):
     cap_b = cap_a + np.array([0.0, 0.0, 0.1])
     return RoadmapArrays(q, ee, dist, next_hop, goals, ee[goals] + [0, 0, -0.0],
                          np.full(6, vmax), cap_a, cap_b, np.array([0.05, 0.05]),
-                         np.full(n, 0.5))
+                         np.full(n, 0.5), acceleration_limits=None if amax is None
+                         else np.full(6, amax))
 
 
 def model(humans=((5.0, 5.0, 0.9),), dropoffs=((5.0, 6.0, 0.9),), rules=DecisionRules(), **kw):
@@ -73,11 +77,11 @@ def test_moving_toward_a_can_that_is_gone_brakes():
 
 
 def test_r_hum_fires_only_for_a_moving_arm_within_d_hum():
-    m = accel_model()
-    # The arm on edge 6 -> 7 toward can 1, a hand 0.15 m ahead of it walking to can 1 too:
-    # braking from full speed, the arm still moves within D_hum; standing, it does not.
+    m = accel_model(**LONG)
+    # The arm at x = 1.2 on edge 1 -> 2 toward can 1, a hand 0.15 m ahead of it walking to
+    # can 1 too: braking from full speed, the arm still moves within D_hum; standing, not.
     x = particles(m, n=2, node=0, hand=(1.35, 0.0, 0.95), goal=1)
-    x[:, m.layout.U], x[:, m.layout.V], x[:, m.layout.S] = 6, 7, 0.0
+    x[:, m.layout.U], x[:, m.layout.V], x[:, m.layout.S] = 1, 2, 1.0 / 3.0
     x[:, m.layout.HEADING] = 1
     moving, standing = x.copy(), x.copy()
     moving[:, m.layout.SPEED] = 1.0
@@ -162,19 +166,24 @@ def test_uniform_stream_is_in_range_and_spread():
     assert abs(z.std() - 1) < 0.1
 
 
-def accel_model(amax=2 * np.pi):
-    rm = line_roadmap()
-    rm.amax = np.full(6, amax)
+def accel_model(amax=2 * np.pi, xs=None, goals=(4, 10)):
+    rm = line_roadmap(amax=amax, xs=xs, goals=goals)
     return HrcModel(rm, [(5.0, 5.0, 0.9)], [(5.0, 6.0, 0.9)], ModelParams())
 
 
+# Long edges: cans at x = 0.8 and 2.0 (nodes 1 and 2), the arm at rest at every node.
+LONG = dict(xs=(0.0, 0.8, 2.0), goals=(1, 2))
+
+
 def test_with_acceleration_limits_the_arm_ramps_up_and_a_brake_is_not_instant():
-    m = accel_model()
+    m = accel_model(xs=(0.0, 3.0), goals=(1, 1))
     x = particles(m, n=2)
     q0 = m.arm_config(x)[0, 0]
     x1, _, _, _ = m.step(x, 1, np.full(2, 0.5))
     first = m.arm_config(x1)[0, 0] - q0
     assert 0 < first < np.pi * 0.1 * 0.6            # from rest: well below the speed limit
+    # from rest: 1/2 alpha dt^2 of full-speed motion (the path acceleration of the law)
+    assert first == pytest.approx(np.pi * 0.5 * m.rm.path_accel * 0.01)
     assert x1[0, m.layout.SPEED] == pytest.approx(m.accel_per_step)
     for _ in range(4):
         x1, _, _, _ = m.step(x1, 1, np.full(2, 0.5))
@@ -191,11 +200,11 @@ def test_with_acceleration_limits_the_arm_ramps_up_and_a_brake_is_not_instant():
 
 
 def test_a_moving_arm_that_brakes_near_a_hand_still_pays_r_hum():
-    m = accel_model()
+    m = accel_model(**LONG)
     x = particles(m, n=2, node=0, hand=(1.35, 0.0, 0.95))
     x[:, m.layout.SPEED] = 1.0
     x[:, m.layout.HEADING] = 1
-    x[:, m.layout.U], x[:, m.layout.V], x[:, m.layout.S] = 6, 7, 0.0
+    x[:, m.layout.U], x[:, m.layout.V], x[:, m.layout.S] = 1, 2, 1.0 / 3.0
     _, r, _, _ = m.step(x, m.brake_action, np.full(2, 0.5))
     assert np.all(r <= m.p.rewards.human)
 
@@ -249,10 +258,10 @@ def test_a_race_the_arm_loses_waits_for_the_hand_in_the_leaf_value():
     assert np.allclose(long.race_value(far), brief.race_value(far))
 
 
-def slow_model(rules=DecisionRules()):
+def slow_model(rules=DecisionRules(), **kw):
     """The line roadmap with acceleration limits (0.1 of full speed per step): from rest
     the arm covers less in a step than the hand does."""
-    base = line_roadmap()
+    base = line_roadmap(**kw)
     rm = RoadmapArrays(base.nodes, base.ee, base.dist, base.next_hop, base.goal_nodes,
                        base.goal_points, base.vmax, base.cap_a, base.cap_b, base.cap_r,
                        base.clearance, acceleration_limits=base.vmax)
@@ -337,12 +346,12 @@ def test_with_committed_leaves_one_step_toward_either_can_is_valued_by_that_can(
 
 
 def test_the_stopping_shield_brakes_an_arm_that_could_not_stop_outside_d_hum_any_later():
-    # Arm at node 7 (x = 1.4) at half speed toward can 1 (x = 2.0); a hand rests by that can.
-    # One step on, the arm is still beyond D_far of the hand, but braking from the new speed
-    # (0.1 of full speed per step in this model) would carry it within D_hum.
-    one_step = slow_model(DecisionRules(shield_stopping=False))
-    m = slow_model(DecisionRules(stopping_margin=0.0))
-    x = m.make_particles(np.random.default_rng(0), 2, (7, 7, 0.0), [np.array([2.12, 0.0, 0.95])],
+    # Arm at x = 1.4, mid-edge, at half speed toward can 1 (x = 2.0); a hand rests by that
+    # can. One step on, the arm is still beyond D_far of the hand, but braking from the new
+    # speed (0.1 of full speed per step in this model) would carry it within D_hum.
+    one_step = slow_model(DecisionRules(shield_stopping=False), **LONG)
+    m = slow_model(DecisionRules(stopping_margin=0.0), **LONG)
+    x = m.make_particles(np.random.default_rng(0), 2, (1, 2, 0.5), [np.array([2.12, 0.0, 0.95])],
                          np.ones(m.n_cans, bool), [np.array([0.0, 1.0])], phases=[Phase.GRASP],
                          speed=0.5, heading=1)
     after, _, _, _ = one_step.step(x, np.full(len(x), 1), np.full(len(x), 0.5))
@@ -364,10 +373,10 @@ def test_the_stopping_shield_brakes_an_arm_that_could_not_stop_outside_d_hum_any
 def test_the_stopping_margin_brakes_a_move_whose_stop_ends_just_outside_d_hum():
     """A brake that the model stops just outside D_hum is blocked once D_hum is grown by the
     margin (the world's arm stops a little later than the model's)."""
-    m = slow_model(DecisionRules(stopping_margin=0.0))
-    margin = slow_model()
+    m = slow_model(DecisionRules(stopping_margin=0.0), **LONG)
+    margin = slow_model(**LONG)
     assert margin.rules.stopping_margin == pytest.approx(0.03)
-    x0 = m.make_particles(np.random.default_rng(0), 1, (7, 7, 0.0), [np.array([5.0, 5.0, 0.9])],
+    x0 = m.make_particles(np.random.default_rng(0), 1, (1, 2, 0.5), [np.array([5.0, 5.0, 0.9])],
                           np.ones(m.n_cans, bool), [np.array([0.0, 1.0])], phases=[Phase.GRASP],
                           speed=0.5, heading=1)
     after, _, _, _ = m.step(x0, np.array([1]), np.array([0.5]))
