@@ -1,52 +1,68 @@
-"""The planner's watchdog stop as the world executes it (no DDS): the stopping path of the
-control loop, followed by the world's trajectory tracker, decelerates along the planned
-profile and is at rest when the plan says, where a stop sent as its end point alone would
-cruise at half speed and brake late (re-accelerating on the way)."""
+"""The planner's brake as the world executes it (no DDS): an empty trajectory is the world's
+own stop, the fastest within the velocity, acceleration and jerk limits from the arm's state.
+From a cruise it is at rest after v / a + a / j, decelerating all the way, on the line the
+arm was moving along; from inside an acceleration ramp it is still on that line."""
 import numpy as np
 import pytest
 
-from hrc_planner.inputs import stopping_path
-from hrc_sim.trajectory import Tracker, Trajectory
+from hrc_sim.trajectory import Tracker, Trajectory, line_limits
 
 DT = 0.01                   # the world's step
-DECEL_FRACTION = 0.75       # as the control loop plans its stop
 
 
-def execute_stop(robot, speed: float, spacing):
-    """Speeds of the arm, one per world step, from `speed` (pan; the lift at -0.3 of it) to
-    rest under the stopping path, and the path's stop time T and profile speed."""
+def cruise(robot, speed: float):
+    """A tracker moving at `speed` (pan; the lift at -0.3 of it) along a long line."""
     q0 = robot.home.copy()
-    q0[0] = -1.5
-    v = np.zeros(6)
-    v[0], v[1] = speed, -0.3 * speed
-    tracker = Tracker(q0, robot.velocity_limits, robot.acceleration_limits, DT)
-    tracker.start(Trajectory(np.array([0.5]), (q0 + 0.5 * v)[None, :]))   # cruising at v
-    tracker.v = v.copy()
-    tracker.step()
-    path, times = stopping_path(tracker.q, tracker.v, robot.acceleration_limits,
-                                robot.joint_lower, robot.joint_upper,
-                                decel_fraction=DECEL_FRACTION, spacing=spacing)
-    tracker.start(Trajectory(times, path))
-    speeds = []
-    while tracker.active and len(speeds) < 500:
+    q0[0] = -1.9
+    direction = np.zeros(6)
+    direction[0], direction[1] = 1.0, -0.3
+    tracker = Tracker(q0, robot.velocity_limits, robot.acceleration_limits, robot.jerk_limits, DT)
+    end = q0 + 3.5 * direction / np.max(np.abs(direction))
+    end[1] = max(end[1], robot.joint_lower[1] + 0.1)
+    tracker.start(Trajectory(np.array([0.01]), end[None, :]))
+    # the safety layer's speed scale caps the speed: the arm cruises at `speed`
+    tracker.scale = speed / line_limits((end - q0) / np.linalg.norm(end - q0),
+                                        robot.velocity_limits) / np.max(np.abs(direction)) \
+        * np.linalg.norm(direction) if speed < np.pi else 1.0
+    steps = 0
+    while (np.max(np.abs(tracker.v)) < speed - 1e-6 or np.any(np.abs(tracker.a) > 1e-9)) \
+            and steps < 200:
         tracker.step()
-        speeds.append(float(np.max(np.abs(tracker.v))))
-    t_stop = float(times[-1])
-    v_start = float(np.max(np.abs(v)))
-    return np.array(speeds), t_stop, lambda t: v_start * np.clip(1.0 - t / t_stop, 0.0, 1.0)
+        steps += 1
+    return tracker, q0, end
 
 
 @pytest.mark.parametrize("speed", [0.5, 1.0, 2.0, 3.0])
-def test_the_arm_follows_the_stopping_profile_and_rests_at_its_end(robot, speed):
-    speeds, t_stop, profile = execute_stop(robot, speed, spacing=0.02)
-    t = DT * np.arange(1, len(speeds) + 1)
-    assert len(speeds) * DT <= t_stop + 3 * DT            # at rest when planned
-    assert np.all(speeds <= profile(t) + 0.25)            # never far above the profile
+def test_the_world_stop_is_at_rest_after_v_over_a_plus_the_jerk_ramp(robot, speed):
+    tracker, q0, end = cruise(robot, speed)
+    v0 = float(np.max(np.abs(tracker.v)))
+    tracker.hold()
+    speeds, off = [], 0.0
+    u = (end - q0) / np.linalg.norm(end - q0)
+    while tracker.active and len(speeds) < 500:
+        tracker.step()
+        speeds.append(float(np.max(np.abs(tracker.v))))
+        d = tracker.q - q0
+        off = max(off, float(np.linalg.norm(d - (d @ u) * u)))
+    a, j = robot.acceleration_limits[0], robot.jerk_limits[0]
+    assert len(speeds) * DT <= v0 / a + a / j + DT         # at rest when the limits allow
+    assert np.all(np.diff(speeds) <= 1e-12)                # decelerating all the way
+    assert off < 1e-9                                      # on the line it moved along
 
 
-def test_a_stop_sent_as_its_end_point_alone_is_late(robot):
-    """What the way points are for (the same tracker, the same stop, one point)."""
-    speeds, t_stop, profile = execute_stop(robot, 2.0, spacing=None)
-    t = DT * np.arange(1, len(speeds) + 1)
-    assert len(speeds) * DT > t_stop + 0.1
-    assert np.any(speeds > profile(t) + 0.25)
+def test_a_stop_from_inside_the_acceleration_ramp_stays_on_the_line(robot):
+    q0 = robot.home.copy()
+    q0[0] = -1.9
+    end = q0 + np.array([3.0, -0.9, 0.4, 0.0, 0.0, 0.0])
+    tracker = Tracker(q0, robot.velocity_limits, robot.acceleration_limits, robot.jerk_limits, DT)
+    tracker.start(Trajectory(np.array([0.01]), end[None, :]))
+    for _ in range(10):
+        tracker.step()
+    assert abs(tracker.a[0]) > 1.0                         # still accelerating
+    tracker.hold()
+    u = (end - q0) / np.linalg.norm(end - q0)
+    while tracker.active:
+        tracker.step()
+        d = tracker.q - q0
+        assert np.linalg.norm(d - (d @ u) * u) < 1e-9
+    assert not tracker.moving

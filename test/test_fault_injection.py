@@ -6,8 +6,8 @@ world's /joint_states (header stamps, the same wall clock as the kill), the time
 until the arm is at rest (every joint slower than REST_SPEED) for good. The requirement: a
 killed node stops the arm within 0.3 s, that is, the stop begins within STOP_WITHIN_S, so the
 arm is at rest within STOP_WITHIN_S plus the braking time from the fastest it moved after the
-kill at the planned deceleration (v / a: no controller can stop faster than its acceleration
-limit allows); the other nodes keep running; after the killed node is started again the
+kill at the world's stop (v / a + a / j: no controller can stop faster than its
+acceleration and jerk limits allow); the other nodes keep running; after the killed node is started again the
 episode completes. The test depends on wall-clock time by nature: it measures a real-time
 requirement of real processes.
 The stop after a dead human or belief tracker comes from the planner's watchdogs
@@ -35,7 +35,8 @@ REST_SPEED = 1e-3          # rad/s: every joint slower than this is "at rest"
 MOVING_SPEED = 0.3         # rad/s: the kill comes while some joint moves at least this fast
 WINDOW_S = 1.0             # s after the kill in which the arm must come to rest and stay
 A_MAX = 2 * math.pi        # rad/s^2: the UR5e's joint acceleration limit (hrc_prm's model)
-STOP_DECEL = 0.75 * A_MAX  # the planner's watchdog stop is planned at 0.75 of the limit
+STOP_DECEL = A_MAX  # the world's stop (an empty trajectory) brakes at the limit ...
+JERK_RAMP_S = 0.01  # ... after its jerk ramps: a / j (hrc_prm.robot.JERK_LIMITS)
 JOINT_PERIOD_S = 0.01      # the world's joint states: the resolution of every time measured
 
 
@@ -147,7 +148,7 @@ def test_kill_9_stops_the_arm_and_the_episode_completes_after_a_restart(ros_grap
     # The stop begins within STOP_WITHIN_S: the arm is at rest within that plus the braking
     # time from the fastest it moved after the kill, at STOP_DECEL.
     t_peak, v_peak = peak_after(joints, t_kill, t_kill + stop_s)
-    braking_s = v_peak / STOP_DECEL
+    braking_s = v_peak / STOP_DECEL + JERK_RAMP_S
     assert stop_s <= STOP_WITHIN_S + braking_s + JOINT_PERIOD_S, (
         f"the arm came to rest {stop_s:.3f} s after the {victim} was killed: the stop did not "
         f"begin within {STOP_WITHIN_S} s (peak {v_peak:.2f} rad/s at {t_peak:.3f} s, from which "
