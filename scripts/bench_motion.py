@@ -14,7 +14,13 @@ away), so the robot clears the table alone. It reports:
   straight edge on its own, at rest at every node (what following the edges exactly with
   no blending costs). The robot takes a can when it passes its grasp point, without a dwell.
   For each reference it also gives the fastest joint's speed fraction while moving (median
-  over evenly timed samples): what a time-optimal motion on these paths reaches at best.
+  over evenly timed samples): what a time-optimal motion on these paths reaches at best;
+- the model-versus-world arrival error: over `--moves` random moves (from rest at a random
+  roadmap node to a random can, along the cached path, as the planner commands it), the
+  POMDP model's arrival time (its step, run until it takes the can) against the world's
+  tracker executing the planner's trajectory (relative error, median, p90, max). The model
+  counts whole control steps, so its time is rounded up to one; the error is also given for
+  the closed form the step integrates (RoadmapArrays.time_to_goal).
 
 Run with the workspace sourced: `source install/setup.bash; .venv/bin/python
 scripts/bench_motion.py`. A benchmark, not a test: the figures are the motion's, not the
@@ -80,6 +86,56 @@ def tour_nodes(roadmap, start_node: int, order: list[str]) -> list[np.ndarray]:
     return legs
 
 
+def arrival_agreement(scenario: str, moves: int, seed: int = 0) -> dict:
+    """The model's arrival time at a can against the world's, over random moves."""
+    from hrc_eval.episode import EpisodeConfig, build_episode_stack
+    from hrc_prm.robot import JOINT_NAMES
+    from hrc_sim.safety import SafetyParams
+    from hrc_sim.world import World, WorldParams
+
+    cfg = EpisodeConfig(scenario=scenario, algorithm="greedy", seed=seed)
+    stack = build_episode_stack(cfg)
+    m, rm = stack.model, stack.model.rm
+    rng = np.random.default_rng(seed)
+    far = np.full(3, 1e3)
+    step_err, closed_err = [], []
+    world = World(stack.scenario, stack.robot,
+                  WorldParams(safety=SafetyParams(enabled=False), command_timeout_s=0.0))
+    for h in world.hands:
+        world.set_hand(h, (50.0, 50.0, 5.0))
+    while len(step_err) < moves:
+        node, can = int(rng.integers(len(rm.nodes))), int(rng.integers(m.n_cans))
+        goal = int(rm.goal_nodes[can])
+        if node == goal or not np.isfinite(rm.time_to_goal[can, node]):
+            continue
+        x = m.make_particles(rng, 1, (node, node, 0.0), [far] * m.n_humans,
+                             np.ones(m.n_cans, bool), [np.ones(m.n_cans) / m.n_cans] * m.n_humans)
+        waypoints, times = stack.planner.waypoints(x[0], can)
+        steps, y = 0, x.copy()
+        while m.remaining(y)[0, can] and steps < 1000:
+            y, _, _, _ = m.step(y, can, np.full(1, 0.5))
+            for h in range(m.n_humans):
+                y[0, m.layout.hand(h)] = far
+            steps += 1
+        world.set_state(rm.nodes[node])
+        t0 = world.elapsed
+        world.command_trajectory(list(JOINT_NAMES), [(q, t, [0.0] * 6) for q, t in
+                                                     zip(waypoints, times)])
+        while world.trajectory_active and world.elapsed - t0 < 60.0:
+            world.step()
+        t_world = world.elapsed - t0 - world.dt   # the step that found it at rest
+        step_err.append((steps * m.p.dt - t_world) / t_world)
+        closed_err.append((float(rm.time_to_goal[can, node]) - t_world) / t_world)
+    world.close()
+    out = {"moves": moves}
+    for key, err in (("step", step_err), ("closed", closed_err)):
+        e = np.abs(np.asarray(err))
+        out.update({f"{key}_abs_p50": float(np.percentile(e, 50)),
+                    f"{key}_abs_p90": float(np.percentile(e, 90)),
+                    f"{key}_abs_max": float(e.max()), f"{key}_mean": float(np.mean(err))})
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/bench_motion.py",
                                  description=__doc__.split("\n\n")[0])
@@ -88,6 +144,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=1,
                     help="episodes per scenario (seeds 0..N-1; with the person standing still "
                          "the robot's tour is the same for every seed)")
+    ap.add_argument("--moves", type=int, default=200,
+                    help="random moves per scenario for the model-versus-world arrival error")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "motion.json"),
                     help="write the results as JSON here")
     args = ap.parse_args(argv)
@@ -125,6 +183,7 @@ def main(argv=None) -> int:
                 "bound_stop_at_nodes_speed_fraction_p50": stop_p50,
                 "bound_stop_at_nodes_speed_fraction_p90": stop_p90,
                 "roadmap_edges": len(edges)})
+        arrival = arrival_agreement(name, args.moves)
         done = [p for p in per if p["done"]]
         mean = (lambda key: statistics.fmean(p[key] for p in done) if done else None)
         rows.append({"scenario": name, "episodes": len(per), "done": len(done),
@@ -137,7 +196,7 @@ def main(argv=None) -> int:
                          mean("bound_through_nodes_speed_fraction_p50"),
                      "bound_stop_at_nodes_speed_fraction_p50_mean":
                          mean("bound_stop_at_nodes_speed_fraction_p50"),
-                     "episodes_detail": per})
+                     "arrival": arrival, "episodes_detail": per})
     print(f"{'scenario':<10}{'done':>6}{'alone s':>9}{'speed p50':>10}{'speed p90':>10}"
           f"{'through nodes s':>16}{'stop at nodes s':>16}{'alone / through':>16}"
           f"{'through p50':>12}{'stop p50':>10}")
@@ -152,6 +211,15 @@ def main(argv=None) -> int:
               f"{r['completion_time_mean_s'] / r['bound_through_nodes_mean_s']:>16.2f}"
               f"{r['bound_through_nodes_speed_fraction_p50_mean']:>12.2f}"
               f"{r['bound_stop_at_nodes_speed_fraction_p50_mean']:>10.2f}")
+    print(f"\nmodel-versus-world arrival error over {args.moves} moves (model - world) / world:")
+    print(f"{'scenario':<10}{'step p50':>10}{'step p90':>10}{'step max':>10}"
+          f"{'closed p50':>12}{'closed p90':>12}{'closed max':>12}")
+    for r in rows:
+        a = r["arrival"]
+        print(f"{r['scenario']:<10}" + "".join(
+            f"{100 * a[k]:>{w}.2f}%" for k, w in (("step_abs_p50", 9), ("step_abs_p90", 9),
+                                                   ("step_abs_max", 9), ("closed_abs_p50", 11),
+                                                   ("closed_abs_p90", 11), ("closed_abs_max", 11))))
     write_results(args.out, rows, "scripts/bench_motion.py", argv)
     return 0
 
