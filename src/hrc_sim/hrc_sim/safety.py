@@ -14,16 +14,20 @@ l and hand m, with the arm moving at sigma times its nominal (commanded) joint v
     S_p(sigma) = S_h + S_r + S_s + C + Z_d + Z_r
     S_h = v_h (T_r + T_s)             the hand's travel while the robot reacts and stops
     S_r = v_r T_r                     the robot's travel toward the hand while it reacts
-    S_s = v_r T_s / 2                 its travel during the (linear) stop
-    T_s = sigma max_j |vn_j| / a_j    stopping time along the path at the joint limits
+    S_s = v_r T_s / 2                 its travel during the (symmetric) stop
+    T_s = sigma T_s1 + T_j            stopping time along the path at the joint limits:
+                                      T_s1 = max_j |vn_j| / a_j, T_j = max_j a_j / j_j the
+                                      jerk ramps (the tracker is jerk-limited); below the
+                                      ramp's speed (sigma T_s1 < T_j) 2 sqrt(sigma T_s1 T_j)
     v_r = sigma * (directed speed of capsule l toward hand m at vn, >= 0)
     v_h = max(K, |measured hand velocity|), K = 2.0 m/s (ISO 13855, approach near the hazard)
 
-so S_p(sigma) = c + b sigma + a sigma^2 with c = v_h T_r + C + Z_d + Z_r (+ v_h times the
-age of a stale hand sample), b = v_h T_s1 + v_r1 T_r, a = v_r1 T_s1 / 2 (the 1 subscripts at
-sigma = 1). The largest admissible sigma for a separation d (arm surface to hand surface,
+so above the ramp's speed S_p(sigma) = c + b sigma + a sigma^2 with c = v_h (T_r + T_j) + C +
+Z_d + Z_r (+ v_h times the age of a stale hand sample), b = v_h T_s1 + v_r1 (T_r + T_j / 2),
+a = v_r1 T_s1 / 2 (the 1 subscripts at sigma = 1); at rest S_p(0) = v_h T_r + C + Z_d + Z_r,
+and S_p grows monotonically in sigma (`SeparationTerms`). The largest admissible sigma for a separation d (arm surface to hand surface,
 the same clearance the world counts separation violations with: hrc_prm's capsules and the
-hand sphere) is the root of S_p(sigma) = d, 0 when d <= c; the scale is the minimum over
+hand sphere) is the root of S_p(sigma) = d, 0 when d <= S_p(0); the scale is the minimum over
 all capsule-hand pairs (arrays are (hands M, capsules L)). Values and their sources: docs/SAFETY.md.
 """
 from __future__ import annotations
@@ -85,6 +89,50 @@ def admissible_scale(d, c, b, a):
     return np.clip(s, 0.0, 1.0)
 
 
+@dataclass
+class SeparationTerms:
+    """S_p(sigma) for every hand-capsule pair (M, L), the jerk ramps included."""
+    c0: np.ndarray        # S_p at rest: v_h (T_r + stale) + C + Z_d + Z_r
+    v_h: np.ndarray       # (M, 1) hand speed
+    v_r: np.ndarray       # directed arm speed toward the hand at sigma = 1
+    T_s1: float           # stopping time at sigma = 1 without the ramps
+    T_j: float            # the jerk ramps' delay
+    T_r: float
+    d: np.ndarray         # clearances
+
+    def stop_time(self, sigma):
+        x = np.asarray(sigma, dtype=float) * self.T_s1
+        return np.where(x >= self.T_j, x + self.T_j, 2.0 * np.sqrt(np.maximum(x * self.T_j, 0.0)))
+
+    def at(self, sigma):
+        """S_p at speed scale sigma (scalar or (M, L))."""
+        t_s = self.stop_time(sigma)
+        return self.c0 + self.v_h * t_s + np.asarray(sigma, float) * self.v_r * (self.T_r + 0.5 * t_s)
+
+    def quadratic(self):
+        """c, b, a of S_p above the ramp's speed."""
+        c = self.c0 + self.v_h * self.T_j
+        b = self.v_h * self.T_s1 + self.v_r * (self.T_r + 0.5 * self.T_j)
+        a = 0.5 * self.v_r * self.T_s1 + np.zeros_like(self.d)
+        return c + np.zeros_like(self.d), b + np.zeros_like(self.d), a
+
+    def admissible(self, d):
+        """The largest sigma in [0, 1] with S_p(sigma) <= d, per pair."""
+        d = np.asarray(d, dtype=float) + np.zeros_like(self.d)
+        s = admissible_scale(d, *self.quadratic())
+        ramp = self.T_j / self.T_s1 if self.T_s1 > 0 else math.inf
+        low = (s < ramp) & (self.c0 + np.zeros_like(d) < d)
+        if np.any(low):   # below the ramp's speed S_p is not the quadratic: bisect (monotone)
+            top = np.full_like(d, min(ramp, 1.0))
+            lo, hi = np.zeros_like(d), top.copy()
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                ok = self.at(mid) <= d
+                lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+            s = np.where(low, np.where(self.at(top) <= d, top, lo), s)
+        return np.where(self.c0 + np.zeros_like(d) >= d, 0.0, s)
+
+
 class SafetyMonitor:
     """Speed and separation monitoring for one robot (hrc_prm RobotModel) and its hands."""
 
@@ -95,6 +143,8 @@ class SafetyMonitor:
         self.hand_radius = float(hand_radius)
         self.a_max = np.asarray(robot.acceleration_limits, dtype=float)
         self.v_max = np.asarray(robot.velocity_limits, dtype=float)
+        jerk = getattr(robot, "jerk_limits", None)
+        self.jerk_delay = 0.0 if jerk is None else float(np.max(self.a_max / np.asarray(jerk, float)))
         self.radii = np.asarray(robot.capsule_radii, dtype=float)
         self.fd_step = float(fd_step)
         self.scale = 1.0
@@ -116,8 +166,9 @@ class SafetyMonitor:
         A, B, _ = self.robot.link_capsules(np.stack([q, q + h * vn]))
         return A[0], B[0], (A[1] - A[0]) / h, (B[1] - B[0]) / h
 
-    def terms_from(self, a0, b0, va, vb, vn, hands, hand_velocities=None, hand_ages=None):
-        """c, b, a of S_p(sigma) = c + b sigma + a sigma^2 and the clearances d: (M, L)."""
+    def separation_terms(self, a0, b0, va, vb, vn, hands, hand_velocities=None,
+                         hand_ages=None) -> SeparationTerms:
+        """S_p(sigma) and the clearances d of every hand-capsule pair (M, L)."""
         p = self.params
         H = np.asarray(hands, dtype=float).reshape(-1, 3)
         M = H.shape[0]
@@ -145,11 +196,16 @@ class SafetyMonitor:
             np.zeros_like(dist)])
         d = dist - self.radii[None, :] - self.hand_radius
         T_s1 = float(np.max(np.abs(vn) / self.a_max))
-        c = (v_h * (p.reaction_time + stale) + p.intrusion + p.human_uncertainty
-             + p.robot_uncertainty)[:, None] + np.zeros_like(d)
-        b = v_h[:, None] * T_s1 + v_r * p.reaction_time
-        a = 0.5 * v_r * T_s1
-        return c, b, a, d
+        c0 = (v_h * (p.reaction_time + stale) + p.intrusion + p.human_uncertainty
+              + p.robot_uncertainty)[:, None] + np.zeros_like(d)
+        return SeparationTerms(c0, v_h[:, None], v_r, T_s1,
+                               self.jerk_delay if T_s1 > 0 else 0.0, p.reaction_time, d)
+
+    def terms_from(self, a0, b0, va, vb, vn, hands, hand_velocities=None, hand_ages=None):
+        """c, b, a of S_p(sigma) = c + b sigma + a sigma^2 above the ramp's speed, and the
+        clearances d: (M, L)."""
+        t = self.separation_terms(a0, b0, va, vb, vn, hands, hand_velocities, hand_ages)
+        return (*t.quadratic(), t.d)
 
     def terms(self, q, vn, hands, hand_velocities=None, hand_ages=None):
         """c, b, a, d (M, L) for an arm state and its commanded joint velocity vn."""
@@ -158,8 +214,8 @@ class SafetyMonitor:
     def protective_distance(self, q, vn, hands, scale=1.0, hand_velocities=None,
                             hand_ages=None):
         """S_p (M, L) at a speed scale, and the clearances d (M, L)."""
-        c, b, a, d = self.terms(q, vn, hands, hand_velocities, hand_ages)
-        return c + b * scale + a * scale * scale, d
+        t = self.separation_terms(*self.geometry(q, vn), vn, hands, hand_velocities, hand_ages)
+        return t.at(scale), t.d
 
     # -- the state machine ---------------------------------------------------------------
     def update(self, q, qdot, vn, hands, hand_ids, dt, hand_velocities=None,
@@ -182,9 +238,10 @@ class SafetyMonitor:
             self.last = MonitorDecision(self.scale, self.target, self.state, None, math.nan, 0.0, "")
             return self.last
         geo = geometry if geometry is not None else self.geometry(q, vn)
-        c, b, a, d = self.terms_from(*geo, vn, hands, hand_velocities, hand_ages)
-        down = admissible_scale(d, c, b, a)
-        up = admissible_scale(d - self.params.hysteresis, c, b, a)
+        terms = self.separation_terms(*geo, vn, hands, hand_velocities, hand_ages)
+        d = terms.d
+        down = terms.admissible(d)
+        up = terms.admissible(d - self.params.hysteresis)
         k = int(np.argmin(down))
         s_down, s_up = float(down.min()), float(up.min())
         if s_down < self.target:
@@ -217,8 +274,7 @@ class SafetyMonitor:
             self.state = new_state
         m_idx, l_idx = np.unravel_index(k, d.shape)
         sep = float(d.min())
-        req = float(c[m_idx, l_idx] + b[m_idx, l_idx] * self.scale
-                    + a[m_idx, l_idx] * self.scale ** 2)
+        req = float(terms.at(self.scale)[m_idx, l_idx])
         self.last = MonitorDecision(self.scale, self.target, self.state, transition, sep, req,
                              str(hand_ids[m_idx]))
         return self.last

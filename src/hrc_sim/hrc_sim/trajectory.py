@@ -27,7 +27,7 @@ from typing import Sequence
 import numpy as np
 import ruckig
 
-MIN_SCALE = 0.02        # a speed scale below this is a stop (Ruckig needs a speed limit > 0)
+MIN_SCALE = 1e-3        # a speed scale below this is a stop (Ruckig needs a speed limit > 0)
 COLLINEAR_TOL = 1e-9    # relative residual below which a state lies on the target's line
 REST_TOL = 1e-9         # rad/s, rad/s^2: a state this slow is at rest
 

@@ -290,3 +290,42 @@ def test_a_killed_planner_stream_stops_the_arm(scenario):
         # limit, plus the jerk ramp a / j
         ramp = w.acceleration_limits[0] / w.jerk_limits[0]
         assert w.elapsed - t_last <= 0.2 + v / w.acceleration_limits[0] + ramp + 2 * w.dt
+
+
+def test_protective_separation_counts_the_jerk_limited_stop(robot):
+    """T_s is the tracker's own stop: a world stop from a cruise at sigma times the commanded
+    speed is at rest after sigma T_s1 + a / j (hrc_sim.trajectory); below the jerk ramp's
+    speed it is 2 sqrt(sigma T_s1 T_j). S_p grows with sigma, and the admissible scale is
+    where it meets the clearance."""
+    from hrc_sim.trajectory import Tracker, Trajectory
+    m = SafetyMonitor(robot, 0.05, SafetyParams())
+    vn = np.array([math.pi, 0, 0, 0, 0, 0])
+    hand = np.array([[0.9, 0.0, 1.0]])
+    terms = m.separation_terms(*m.geometry(robot.home, vn), vn, hand)
+    a, j = robot.acceleration_limits[0], robot.jerk_limits[0]
+    assert terms.T_j == pytest.approx(a / j)
+    for sigma in (0.2, 0.6, 1.0):
+        q0 = robot.home.copy()
+        q0[0] = -1.9
+        tr = Tracker(q0, robot.velocity_limits, robot.acceleration_limits, robot.jerk_limits, 1e-3)
+        tr.start(Trajectory(np.array([0.01]), (q0 + np.array([3.8, 0, 0, 0, 0, 0]))[None, :]))
+        tr.scale = sigma
+        while np.any(np.abs(tr.a) > 1e-9) or abs(tr.v[0]) < 1e-3:
+            tr.step()
+        tr.hold()
+        t = 0.0
+        while tr.moving:
+            tr.step()
+            t += tr.dt
+        assert float(terms.stop_time(sigma)) == pytest.approx(t, abs=2e-3)
+    tiny = 0.5 * terms.T_j / terms.T_s1              # below the ramp's speed
+    assert float(terms.stop_time(tiny)) == pytest.approx(2 * math.sqrt(tiny * terms.T_s1 * terms.T_j))
+    sigmas = np.linspace(0, 1, 101)
+    sp = np.array([terms.at(s).min() for s in sigmas])
+    assert np.all(np.diff(sp) > 0)
+    p = SafetyParams()
+    assert sp[0] == pytest.approx(p.human_speed * p.reaction_time + p.human_uncertainty
+                                  + p.robot_uncertainty)
+    d = np.full_like(terms.d, 0.5 * (sp[0] + sp[-1]))
+    s = terms.admissible(d)
+    assert np.all((s > 0) & (s < 1)) and np.allclose(terms.at(s), d, atol=1e-6)
