@@ -37,12 +37,13 @@ def scene_msg(sc):
 
 
 def check_trajectory(msg, robot):
+    """A command is a stop (no points) or a path of way points at rest, in time order."""
     assert list(msg.joint_names) == list(JOINT_NAMES)
-    assert len(msg.points) >= 1
     last_t = 0.0
     for pt in msg.points:
         q = np.asarray(pt.positions)
         assert q.shape == (6,) and np.all(np.isfinite(q))
+        assert list(pt.velocities) == [0.0] * 6
         assert np.all(q >= robot.joint_lower - 1e-6) and np.all(q <= robot.joint_upper + 1e-6)
         t = pt.time_from_start.sec + 1e-9 * pt.time_from_start.nanosec
         assert t > last_t
@@ -68,6 +69,7 @@ def test_planner_clears_the_default_table_with_world_human_and_belief(ros_graph)
     assert len(cmds) > 10
     for msg in cmds:
         check_trajectory(msg, robot)
+    assert sum(1 for m in cmds if m.points) > 10     # paths, not only stops
     sts = planner_status.messages
     assert any(s.action == "move_to_goal" and s.target_id for s in sts)
     planned = [s for s in sts if s.trials > 0]

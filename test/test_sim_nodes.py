@@ -165,8 +165,9 @@ def test_each_bad_input_is_rejected_and_counted_while_the_world_runs(ros_graph):
         "NaN": trajectory(names, [([math.nan] + home[1:], 1.0)]),
         "inf": trajectory(names, [(home[:5] + [math.inf], 1.0)]),
         "outside limits": trajectory(names, [(beyond, 1.0)]),
-        "empty": trajectory(names, []),
         "velocity NaN": trajectory(names, [(home, 1.0)], velocities=[math.nan] * 6),
+        "velocity beyond the limit": trajectory(names, [(home, 1.0)],
+                                                velocities=[4.0] + [0.0] * 5),
         "velocity count": trajectory(names, [(home, 1.0)], velocities=[0.0] * 3),
     }
     pub = g.publisher("/arm_controller/joint_trajectory", JointTrajectory)
@@ -184,9 +185,8 @@ def test_each_bad_input_is_rejected_and_counted_while_the_world_runs(ros_graph):
     vals = diag_values(diag.messages)
     assert int(vals["rejected_total"]) == expected
     assert int(vals["rejected.trajectory.joint_names"]) == 2
-    assert int(vals["rejected.trajectory.points"]) == 1
     assert int(vals["rejected.hand.point"]) == 1
-    assert int(vals["rejected.trajectory.points[0].velocities"]) == 2
+    assert int(vals["rejected.trajectory.points[0].velocities"]) == 3
     assert int(vals["accepted_trajectories"]) == 0
     assert sum(m.kind == SafetyEvent.REJECTED_INPUT for m in events.messages) == expected
     # still running, and the arm never moved
