@@ -12,7 +12,10 @@ away), so the robot clears the table alone. It reports:
   `through nodes`, one smooth path through every roadmap node of the whole tour (it may cut
   corners, so it is a bound the straight edges cannot beat), and `stop at nodes`, each
   straight edge on its own, at rest at every node (what following the edges exactly with
-  no blending costs). The robot takes a can when it passes its grasp point, without a dwell.
+  no blending costs), plus `between cans`, a smooth path through the nodes of each leg from
+  rest at one can to rest at the next (the sum of TOPP-RA times between cans). The robot
+  takes a can when its tool is within D_g of the grasp point, without a dwell, so it can
+  beat the references that come to rest at the grasp node.
   For each reference it also gives the fastest joint's speed fraction while moving (median
   over evenly timed samples): what a time-optimal motion on these paths reaches at best;
 - the model-versus-world arrival error: over `--moves` random moves (from rest at a random
@@ -169,6 +172,7 @@ def main(argv=None) -> int:
             v_max, a_max = robot.velocity_limits, robot.acceleration_limits
             stops = [toppra_profile(np.stack([a, b]), v_max, a_max) for a, b in edges]
             through_s, through_f = toppra_profile(through, v_max, a_max)
+            between = [toppra_profile(rm.nodes[leg], v_max, a_max) for leg in legs if len(leg) > 1]
             through_p50, through_p90 = moving_fractions([through_f])
             stop_p50, stop_p90 = moving_fractions([f for _, f in stops])
             per.append({
@@ -182,6 +186,8 @@ def main(argv=None) -> int:
                 "bound_stop_at_nodes_s": sum(t for t, _ in stops),
                 "bound_stop_at_nodes_speed_fraction_p50": stop_p50,
                 "bound_stop_at_nodes_speed_fraction_p90": stop_p90,
+                "bound_between_cans_s": sum(t for t, _ in between),
+                "bound_between_cans_speed_fraction_p50": moving_fractions([f for _, f in between])[0],
                 "roadmap_edges": len(edges)})
         arrival = arrival_agreement(name, args.moves)
         done = [p for p in per if p["done"]]
@@ -192,6 +198,9 @@ def main(argv=None) -> int:
                      "speed_fraction_p90_mean": mean("speed_fraction_p90"),
                      "bound_through_nodes_mean_s": mean("bound_through_nodes_s"),
                      "bound_stop_at_nodes_mean_s": mean("bound_stop_at_nodes_s"),
+                     "bound_between_cans_mean_s": mean("bound_between_cans_s"),
+                     "bound_between_cans_speed_fraction_p50_mean":
+                         mean("bound_between_cans_speed_fraction_p50"),
                      "bound_through_nodes_speed_fraction_p50_mean":
                          mean("bound_through_nodes_speed_fraction_p50"),
                      "bound_stop_at_nodes_speed_fraction_p50_mean":

@@ -10,7 +10,8 @@ A README marks each table with the file it comes from:
 `--write FILE.md ...` regenerates every such block; `--check FILE.md ...` exits 1 when one
 differs from what its JSON gives (a test runs it over the READMEs). Understands the summary of
 `run_experiments` (`summary.json` or `results.json`), and the JSON of `scripts/bench_live.py`,
-`scripts/bench_sim.py` and `evaluate_belief` (collected in `docs/results/belief.json`).
+`scripts/bench_sim.py`, `scripts/bench_motion.py` and `evaluate_belief` (collected in
+`docs/results/belief.json`).
 
     .venv/bin/python scripts/results_table.py --write README.md src/*/README.md
 """
@@ -95,6 +96,35 @@ def sim_table(doc: dict) -> list[str]:
     return lines
 
 
+def motion_table(doc: dict) -> list[str]:
+    """scripts/bench_motion.py: the arm alone against the time-optimal references, and the
+    model-versus-world arrival error."""
+    head = ("scenario", "alone [s]", "speed p50", "speed p90", "TOPP-RA between cans [s] (p50)",
+            "alone / that", "TOPP-RA stop at nodes [s] (p50)", "TOPP-RA through nodes [s] (p50)",
+            "arrival error p50 / p90 / max")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in doc["results"]:
+        a = r["arrival"]
+        lines.append("| " + " | ".join([
+            r["scenario"], f"{r['completion_time_mean_s']:.2f}",
+            f"{r['speed_fraction_p50_mean']:.2f}", f"{r['speed_fraction_p90_mean']:.2f}",
+            f"{r['bound_between_cans_mean_s']:.2f} "
+            f"({r['bound_between_cans_speed_fraction_p50_mean']:.2f})",
+            f"{r['completion_time_mean_s'] / r['bound_between_cans_mean_s']:.2f}",
+            f"{r['bound_stop_at_nodes_mean_s']:.2f} "
+            f"({r['bound_stop_at_nodes_speed_fraction_p50_mean']:.2f})",
+            f"{r['bound_through_nodes_mean_s']:.2f} "
+            f"({r['bound_through_nodes_speed_fraction_p50_mean']:.2f})",
+            f"{100 * a['step_abs_p50']:.1f} / {100 * a['step_abs_p90']:.1f} / "
+            f"{100 * a['step_abs_max']:.1f} %"]) + " |")
+    moves = doc["results"][0]["arrival"]["moves"] if doc["results"] else 0
+    lines += ["", f"Speeds are the fastest joint's, as a fraction of its limit, while the arm "
+                  f"moves; the arrival error is |model - world| / world over {moves} random "
+                  f"moves per scenario (the model's whole control steps against the world's "
+                  f"tracker)."]
+    return lines
+
+
 def belief_table(doc: dict) -> list[str]:
     """evaluate_belief's accuracy, settle time and log-loss per scenario and method."""
     head = ("scenario", "method", "half path", "time acc.", "settle [s]", "log-loss")
@@ -116,6 +146,8 @@ def render(path: Path) -> str:
     doc = json.loads(path.read_text())
     if "evaluations" in doc:
         lines = belief_table(doc)
+    elif "results" in doc and doc["results"] and "arrival" in doc["results"][0]:
+        lines = motion_table(doc)
     elif "results" in doc:
         lines = sim_table(doc)
     elif all("live" in a for a in doc["algorithms"].values()):

@@ -9,14 +9,15 @@ import sys
 from harness import REPO_ROOT
 
 READMES = sorted([REPO_ROOT / "README.md", *REPO_ROOT.glob("src/*/README.md")])
+RESULT_PAGES = [*READMES, REPO_ROOT / "docs" / "RESULTS.md"]
 
 
 def test_every_results_table_is_generated_from_its_json():
     out = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "results_table.py"), "--check",
-                          *map(str, READMES)], capture_output=True, text=True, timeout=60)
+                          *map(str, RESULT_PAGES)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    blocks = sum(p.read_text().count("<!-- results: ") for p in READMES)
-    assert blocks >= 4
+    blocks = sum(p.read_text().count("<!-- results: ") for p in RESULT_PAGES)
+    assert blocks >= 12
 
 
 def test_package_readmes_are_short():
