@@ -85,13 +85,12 @@ def test_planner_brakes_when_the_hand_is_silent(ros_graph):
     start_planner(g)   # no human node: /human/hand stays silent
     msgs = planner_status.wait_for(lambda m: len(m) >= 10, timeout=40)
     assert all(m.action == "brake" and "stale hand" in m.reason for m in msgs[-5:])
-    # The brake keeps the arm at its home pose: every command ends where the arm stands.
+    # The brake keeps the arm at its home pose: every command is the world's stop (no points).
     joints.wait_for(count=5, timeout=10)
     q = np.asarray(joints.messages[-1].position)
     home = RobotModel.for_scenario(load_scenario("default")).home
     assert np.allclose(q, home, atol=1e-3)
-    for msg in commands.messages:
-        assert np.allclose(msg.points[-1].positions, home, atol=1e-3)
+    assert commands.messages and all(len(msg.points) == 0 for msg in commands.messages)
 
 
 def test_planner_help_lists_parameters_without_ros():
