@@ -2,14 +2,15 @@
 in the middle of an episode of the whole stack (world, human, belief tracker, planner).
 
 Each test waits until the arm moves, SIGKILLs one node's process group and measures, on the
-world's /joint_states (header stamps, the same wall clock as the kill), the time from the kill
-until the arm is at rest (every joint slower than REST_SPEED) for good. The requirement: a
-killed node stops the arm within 0.3 s, that is, the stop begins within STOP_WITHIN_S, so the
-arm is at rest within STOP_WITHIN_S plus the braking time from the fastest it moved after the
-kill at the world's stop (v / a + a / j: no controller can stop faster than its
-acceleration and jerk limits allow); the other nodes keep running; after the killed node is started again the
-episode completes. The test depends on wall-clock time by nature: it measures a real-time
-requirement of real processes.
+world's /joint_states, the time from the kill until the arm is at rest (every joint slower
+than REST_SPEED) for good. A joint state's stamp is when the state holds, on the same wall
+clock as the kill: the robot's own clock, also while a busy simulator process catches up.
+The requirement: a killed node stops the arm within 0.3 s, that is, the stop begins within
+STOP_WITHIN_S, so the arm is at rest within STOP_WITHIN_S plus the braking time from the
+fastest it moved after the kill at the world's stop (v / a + a / j: no controller stops
+faster than its acceleration and jerk limits allow); the other nodes keep running; after the
+killed node is started again the episode completes. The test depends on wall-clock time by
+nature: it measures a real-time requirement of real processes.
 The stop after a dead human or belief tracker comes from the planner's watchdogs
 (hand_timeout_s, belief_timeout_s); after a dead planner from the world's dead-man watchdog
 (command_timeout_s 0.2 s).
@@ -152,4 +153,4 @@ def test_kill_9_stops_the_arm_and_the_episode_completes_after_a_restart(ros_grap
     assert stop_s <= STOP_WITHIN_S + braking_s + JOINT_PERIOD_S, (
         f"the arm came to rest {stop_s:.3f} s after the {victim} was killed: the stop did not "
         f"begin within {STOP_WITHIN_S} s (peak {v_peak:.2f} rad/s at {t_peak:.3f} s, from which "
-        f"braking takes {braking_s:.3f} s)")
+        f"braking takes {braking_s:.3f} s); (s from the kill, rad/s): {record['profile']}")

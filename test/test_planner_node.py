@@ -200,19 +200,18 @@ def test_planner_watchdogs_and_input_checks_with_scripted_inputs(ros_graph):
         t = time.time()
         on["belief"] = True
         status.wait_for(lambda ms: any(m.action != "brake" for m in since(t)), timeout=20)
-        # the joint state stops: no stop is computed from the old one (it would be sent with
-        # the next joint state, from where the arm then is, if another input were stale)
+        # the joint state stops: the world's stop (an empty trajectory, which needs no joint
+        # state) at every control step, until the joint states come back
         t = time.time()
         on["joints"] = False
         status.wait_for(lambda ms: any("stale joint state" in m.reason for m in since(t)), timeout=10)
         diags.wait_for(lambda ms: int(planner_diag().get("watchdog.joint_state", 0)) >= 1, timeout=10)
-        time.sleep(0.2)   # (a condition that must stay false for a while: no command meanwhile)
         n_cmd = len(commands.messages)
-        time.sleep(0.3)
-        assert len(commands.messages) == n_cmd
+        commands.wait_for(lambda ms: len(ms) >= n_cmd + 3, timeout=10)
+        assert all(len(m.points) == 0 for m in commands.messages[n_cmd:])
         t = time.time()
         on["joints"] = True
-        commands.wait_for(lambda ms: len(ms) > n_cmd, timeout=10)
+        commands.wait_for(lambda ms: any(len(m.points) > 0 for m in ms[n_cmd:]), timeout=10)
         status.wait_for(lambda ms: any(m.action != "brake" for m in since(t)), timeout=20)
 
         # wrong values: counted per kind, never used. Sent again until counted: under load a

@@ -226,15 +226,17 @@ class ControlLoop:
     # -- brakes -------------------------------------------------------------------------------
     def brake(self, reason: str, now: float) -> Command:
         """The world's stop (an empty trajectory: the fastest stop within the limits from the
-        arm's own state, along its motion), sent once per stale spell. It needs no joint
-        state, so it is sent even before the first one and from a stalled process."""
+        arm's own state, along its motion), counted and logged once per stale spell and sent
+        again at every control step of it, so that a controller that missed the first one
+        (a late subscriber, a lost sample) stops too. It needs no joint state, so it is sent
+        even before the first one and from a stalled process."""
         cmd = Command("brake", reason=reason)
+        cmd.waypoints, cmd.times = np.zeros((0, len(self.joint_names))), np.zeros(0)
+        cmd.velocities = np.zeros((0, len(self.joint_names)))
         if self.braking:
             return cmd
         self.counters["stale_brakes"] += 1
         self._warn("stale_brakes", f"braking: {reason}")
-        cmd.waypoints, cmd.times = np.zeros((0, len(self.joint_names))), np.zeros(0)
-        cmd.velocities = np.zeros((0, len(self.joint_names)))
         self.braking = True
         self.last_brake_at = now
         return cmd

@@ -1,5 +1,5 @@
-"""The planner's control loop without DDS: brakes on stale input, once per stale spell, from a
-fresh joint state only; plans when every input is fresh; times each trajectory from the
+"""The planner's control loop without DDS: brakes on stale input (counted once per stale
+spell, sent again every step); plans when every input is fresh; times each trajectory from the
 joint state it was planned from; voids a plan overtaken by a brake; arms its watchdogs once
 every input was fresh together."""
 import numpy as np
@@ -57,7 +57,7 @@ def decision_for(loop, request, points=3):
     return Decision(0, "move_to_goal", 0, wp, 0.1 * np.arange(1, points + 1), 0.02, {"trials": 12})
 
 
-def test_it_brakes_once_until_every_input_has_arrived(stack):
+def test_it_brakes_until_every_input_has_arrived(stack):
     f = Feed(stack)
     out = f.loop.step(f.t)
     assert isinstance(out, Command) and out.action == "brake"
@@ -66,7 +66,8 @@ def test_it_brakes_once_until_every_input_has_arrived(stack):
     f.joints()
     out = f.loop.step(f.t)
     assert out.action == "brake" and "stale hand human" in out.reason
-    assert out.waypoints is None              # sent once per stale spell
+    assert out.waypoints.shape == (0, 6)      # the stop again, every control step ...
+    assert f.loop.counters["stale_brakes"] == 1   # ... counted once per stale spell
     f.scene()
     f.hand_and_belief()
     assert isinstance(f.loop.step(f.t), PlanRequest)
@@ -118,7 +119,8 @@ def test_a_stale_hand_brakes_once_along_the_motion_and_fires_its_watchdog(stack)
     f.joints()
     assert f.loop.watchdog(f.t) is None      # once per stale spell
     again = f.loop.step(f.t)
-    assert again.action == "brake" and again.waypoints is None
+    assert again.action == "brake" and again.waypoints.shape == (0, 6)   # repeated, not counted
+    assert f.loop.counters["watchdog_brakes"] == 1
     assert f.loop.watchdog_firings() == 1
 
 

@@ -231,7 +231,10 @@ class Tracker:
             self._replan()
 
     def hold(self) -> None:
-        """Stop as fast as the limits allow, from the arm's state, where it then is."""
+        """Stop as fast as the limits allow, from the arm's state, where it then is (a repeated
+        stop keeps the running one)."""
+        if self.mode in ("stop", "idle") and self._traj is None:
+            return
         self._traj = None
         self.mode, self.active = "stop", True
         self._replan()

@@ -15,6 +15,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PointStamped, Pose, Vector3
 from hrc_msgs.msg import NodeReady, SafetyEvent as SafetyEventMsg, Scene, SceneObject, TaskStatus
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -244,9 +245,18 @@ class WorldNode(Node):
     def stamp(self):
         return self.get_clock().now().to_msg()
 
+    def state_stamp(self):
+        """When the arm's state holds: the time its step was due, which is now unless the
+        world runs behind its clock (a stalled process catches up in steps of dt)."""
+        now = self.get_clock().now()
+        if self._t0 is None:
+            return now.to_msg()
+        behind = (time.monotonic() - self._t0) - (self.world.steps - self._steps_base) * self.world.dt
+        return (now - Duration(nanoseconds=int(max(behind, 0.0) * 1e9))).to_msg()
+
     def publish_joints(self):
         msg = JointState()
-        msg.header.stamp = self.stamp()
+        msg.header.stamp = self.state_stamp()
         msg.name = list(self.world.joint_names)
         msg.position = [float(x) for x in self.world.joint_positions]
         msg.velocity = [float(x) for x in self.world.joint_velocities]
