@@ -81,6 +81,7 @@ class Retreat:
         self.params = (params or RetreatParams()).validated()
         self.robot = robot
         self.v_max = np.asarray(robot.velocity_limits, dtype=float)
+        self.a_max = np.asarray(robot.acceleration_limits, dtype=float)
         self.lower = np.asarray(robot.joint_lower, dtype=float)
         self.upper = np.asarray(robot.joint_upper, dtype=float)
         self.radii = np.asarray(robot.capsule_radii, dtype=float)
@@ -193,29 +194,39 @@ class Retreat:
         near = clearance < self.reach(hand_toward) + p.margin
         return not bool(np.any(near & (hand_toward > p.closing_speed)))
 
-    def direction(self, q, hands, hand_velocities, hand_radius, boxes=None):
+    def direction(self, q, hands, hand_velocities, hand_radius, boxes=None, velocity=None):
         """This retreat step's joint velocity (None: no direction separates), with the pair
         kinematics at the arm's pose: clearances (M, L) and the hands' speeds toward the arm.
 
         A direction separates when every near pair's clearance rate (Jacobian times v) is at
         least -`separating_tolerance`. The way back along the path is taken when it separates
-        at no less than half the best rate the linear programme finds (it is known free of
-        the scene); otherwise the programme's direction.
+        and its rate falls short of the best rate the linear programme finds by at most half
+        of that (it is known free of the scene); otherwise the programme's direction. With
+        the arm's joint `velocity`, the two rates compared are the means over the next
+        `lead_time`, the turn from that velocity included (at the acceleration limits): a way
+        back that first has to reverse a fast arm loses to a direction the arm nearly moves
+        in already.
         """
         q = np.asarray(q, dtype=float)
         p = self.params
         clear, J, scene, (a0, b0) = self._jacobians(q, hands, hand_radius, boxes)
         hand_toward = closing_speeds(a0, b0, hands, hand_velocities)
         near = clear < p.distance + p.margin
+        v0 = None if velocity is None else np.asarray(velocity, dtype=float)
 
         def rate(v):
             return float((J[near] @ v).min()) if near.any() else 0.0
 
+        def mean_rate(v):
+            if v0 is None or p.lead_time <= 0:
+                return rate(v)
+            return rate(self._mean_velocity(v0, v, p.lead_time))
+
         best = self._best_rate_direction(q, clear, J, scene)
         back = self._path_direction(q)
         best_rate = rate(best) if best is not None else -np.inf
-        if back is not None and rate(back) >= -p.separating_tolerance \
-                and rate(back) >= 0.5 * best_rate:
+        if back is not None and rate(back) >= -p.separating_tolerance and (
+                best is None or mean_rate(back) >= mean_rate(best) - 0.5 * abs(mean_rate(best))):
             self.source = "path"
             return back, clear, hand_toward
         if best is None or best_rate < -p.separating_tolerance:
@@ -224,6 +235,15 @@ class Retreat:
         if np.linalg.norm(self.path[-1] - q) > 1e-3:
             self.path.append(q.copy())  # travelled: the way back from here leads through q
         return best, clear, hand_toward
+
+    def _mean_velocity(self, v0, v, horizon):
+        """The mean joint velocity over `horizon` s of a turn from v0 to v at the joints'
+        acceleration limits (time-synchronised: a straight line in velocity space)."""
+        turn = float(np.max(np.abs(v - v0) / self.a_max))
+        if turn <= horizon:
+            return (v * (horizon - 0.5 * turn) + v0 * 0.5 * turn) / horizon
+        f = 0.5 * horizon / turn                  # the share of the turn made by the horizon
+        return v0 + (v - v0) * f
 
     def start(self) -> None:
         self.active = True

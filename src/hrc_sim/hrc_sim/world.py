@@ -454,7 +454,8 @@ class World:
         speed = np.linalg.norm(np.where(np.isfinite(hv), hv, 0.0), axis=1)
         if not R.active and not np.any(d < np.maximum(R.params.distance, speed * R.params.lead_time)):
             return False
-        v, clear, hand_toward = R.direction(q, centers, hv, self.hand_radius, self._scene_boxes())
+        v, clear, hand_toward = R.direction(q, centers, hv, self.hand_radius, self._scene_boxes(),
+                                            velocity=tr.v)
         k = int(np.argmin(clear.min(axis=1)))
         if R.active and R.can_end(clear, hand_toward):
             R.stop(q)

@@ -126,6 +126,40 @@ def test_the_chosen_direction_separates_from_every_near_hand(scenario, robot, gr
     assert tried >= 10
 
 
+def test_a_fast_arm_is_not_turned_back_where_a_direction_it_nearly_moves_in_separates(
+        scenario, robot, grasp):
+    """The way back along the path wins at rest; with the arm running away from that path
+    at 60 % of its limits, reversing first costs the time of a turn, and for some hands the
+    gradient's direction (closer to the arm's motion) is chosen instead."""
+    tcp = np.asarray(robot.fk_ee(grasp), float)
+    back = grasp + np.array([0.3, -0.2, 0.1, 0.0, 0.0, 0.0])
+    away = grasp - back
+    away = 0.6 * away / np.max(np.abs(away) / robot.velocity_limits)
+    rng = np.random.default_rng(5)
+    choices = []
+    for _ in range(40):
+        u = rng.normal(size=3)
+        hand = (tcp + (scenario.hand_radius + 0.08) * u / np.linalg.norm(u))[None]
+        pair = []
+        for velocity in (np.zeros(6), away):
+            r = Retreat(robot, back)
+            v, _, _ = r.direction(grasp, hand, np.zeros((1, 3)), scenario.hand_radius,
+                                  velocity=velocity)
+            pair.append(r.source if v is not None else None)
+        choices.append(tuple(pair))
+    assert ("path", "path") in choices and ("gradient", "gradient") in choices
+    assert ("path", "gradient") in choices
+
+
+def test_the_mean_velocity_of_a_turn_at_the_acceleration_limits(robot):
+    r = Retreat(robot, robot.home)
+    v = np.zeros(6)
+    v[0] = r.a_max[0] * 0.2                   # reached after 0.2 s from rest
+    assert np.allclose(r._mean_velocity(np.zeros(6), v, 0.6), v * (0.6 - 0.1) / 0.6)
+    assert np.allclose(r._mean_velocity(np.zeros(6), v, 0.1), v * 0.25)   # half-way: a quarter
+    assert np.allclose(r._mean_velocity(-v, v, 0.4), np.zeros(6))         # a reversal's mean
+
+
 def test_no_separating_direction_among_hands_on_every_side(scenario, robot, grasp):
     """Hands all around the wrist: every motion approaches one of them, so no retreat."""
     a, b, _ = robot.link_capsules(grasp)
