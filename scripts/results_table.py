@@ -142,9 +142,26 @@ def belief_table(doc: dict) -> list[str]:
     return lines
 
 
+def paired_table(doc: dict) -> list[str]:
+    """scripts/paired_runs.py: two runs paired per seed (the safety layer on against off)."""
+    a, b = doc["first"], doc["second"]
+    head = ("case", "pairs", f"{a}: time [s]", f"{b}: time [s]", f"{a} - {b} [s]",
+            f"hand contacts, {a}", f"hand contacts, {b}")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, c in doc["paired_runs"].items():
+        lines.append("| " + " | ".join([
+            label, str(c["pairs"]), f"{c['first_mean_s']:.2f}", f"{c['second_mean_s']:.2f}",
+            f"{c['difference_mean_s']:+.2f} +- {c['difference_stderr_s']:.2f}",
+            str(c["first_contacts"]), str(c["second_contacts"])]) + " |")
+    lines += ["", f"{doc['algorithm']}; the episodes of both runs with the same seed, paired."]
+    return lines
+
+
 def render(path: Path) -> str:
     doc = json.loads(path.read_text())
-    if "evaluations" in doc:
+    if "paired_runs" in doc:
+        lines = paired_table(doc)
+    elif "evaluations" in doc:
         lines = belief_table(doc)
     elif "results" in doc and doc["results"] and "arrival" in doc["results"][0]:
         lines = motion_table(doc)
