@@ -207,19 +207,18 @@ def main(argv=None) -> int:
                          mean("bound_stop_at_nodes_speed_fraction_p50"),
                      "arrival": arrival, "episodes_detail": per})
     print(f"{'scenario':<10}{'done':>6}{'alone s':>9}{'speed p50':>10}{'speed p90':>10}"
-          f"{'through nodes s':>16}{'stop at nodes s':>16}{'alone / through':>16}"
-          f"{'through p50':>12}{'stop p50':>10}")
+          f"{'between cans s':>15}{'alone / that':>13}{'its p50':>9}"
+          f"{'through nodes s':>16}{'stop at nodes s':>16}")
     for r in rows:
         if not r["done"]:
             print(f"{r['scenario']:<10}{0:>3}/{r['episodes']:<2}  (no episode finished)")
             continue
         print(f"{r['scenario']:<10}{r['done']:>3}/{r['episodes']:<2}"
               f"{r['completion_time_mean_s']:>9.2f}{r['speed_fraction_p50_mean']:>10.2f}"
-              f"{r['speed_fraction_p90_mean']:>10.2f}{r['bound_through_nodes_mean_s']:>16.2f}"
-              f"{r['bound_stop_at_nodes_mean_s']:>16.2f}"
-              f"{r['completion_time_mean_s'] / r['bound_through_nodes_mean_s']:>16.2f}"
-              f"{r['bound_through_nodes_speed_fraction_p50_mean']:>12.2f}"
-              f"{r['bound_stop_at_nodes_speed_fraction_p50_mean']:>10.2f}")
+              f"{r['speed_fraction_p90_mean']:>10.2f}{r['bound_between_cans_mean_s']:>15.2f}"
+              f"{r['completion_time_mean_s'] / r['bound_between_cans_mean_s']:>13.2f}"
+              f"{r['bound_between_cans_speed_fraction_p50_mean']:>9.2f}"
+              f"{r['bound_through_nodes_mean_s']:>16.2f}{r['bound_stop_at_nodes_mean_s']:>16.2f}")
     print(f"\nmodel-versus-world arrival error over {args.moves} moves (model - world) / world:")
     print(f"{'scenario':<10}{'step p50':>10}{'step p90':>10}{'step max':>10}"
           f"{'closed p50':>12}{'closed p90':>12}{'closed max':>12}")

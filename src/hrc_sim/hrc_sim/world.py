@@ -640,6 +640,8 @@ class World:
                 "total": len(self.events),
             },
             "rejected_inputs": dict(self.rejected),
+            # 6-DOF profiles the tracker could not time-synchronise (each joint on its own)
+            "unsynchronised_profiles": int(self._tracker.fallbacks),
         }
 
     # -- pictures --------------------------------------------------------------------------

@@ -374,6 +374,7 @@ class WorldNode(Node):
                     "deferred_commands": w.deferred_commands,
                     "watchdog": w.counts["watchdog"],
                     "watchdog_tripped": w.watchdog_tripped,
+                    "unsynchronised_profiles": w._tracker.fallbacks,
                     "started": self.started})
         return out
 
