@@ -214,7 +214,8 @@ class WorldNode(Node):
                     self.get_logger().info(f"{cid} taken by {who} at {w.elapsed:.2f} s")
             self.write_trace()
         self.flush_events()
-        self.publish_joints()
+        if due > 0:    # a new state, stamped with its step's time: stamps strictly increase
+            self.publish_joints()
         now = time.monotonic()
         if changed:
             self.publish_scene()
