@@ -9,7 +9,7 @@ import sys
 from harness import REPO_ROOT
 
 READMES = sorted([REPO_ROOT / "README.md", *REPO_ROOT.glob("src/*/README.md")])
-RESULT_PAGES = [*READMES, REPO_ROOT / "docs" / "RESULTS.md"]
+RESULT_PAGES = [*READMES, REPO_ROOT / "docs" / "RESULTS.md", REPO_ROOT / "docs" / "SAFETY.md"]
 
 
 def test_every_results_table_is_generated_from_its_json():
