@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from hrc_common.provenance import provenance
+from hrc_eval.paired import completion_times, paired_differences
 
 
 def episodes(run: Path, algorithm: str) -> dict[int, dict]:
@@ -28,18 +29,18 @@ def episodes(run: Path, algorithm: str) -> dict[int, dict]:
 
 
 def pair(first: dict[int, dict], second: dict[int, dict]) -> dict:
-    """The paired comparison over the seeds that both runs finished."""
+    """The paired comparison (hrc_eval.paired) over the seeds that both runs finished."""
     seeds = [s for s in first if s in second and first[s]["done"] and second[s]["done"]]
-    a = [first[s]["completion_time_s"] for s in seeds]
-    b = [second[s]["completion_time_s"] for s in seeds]
-    d = [x - y for x, y in zip(a, b)]
-    n = len(d)
-    mean = sum(d) / n if n else math.nan
-    se = math.sqrt(sum((x - mean) ** 2 for x in d) / (n - 1) / n) if n > 1 else math.nan
+    runs = [{**first[s], "config": {"algorithm": "first", "seed": s}} for s in seeds] + \
+           [{**second[s], "config": {"algorithm": "second", "seed": s}} for s in seeds]
+    d = paired_differences(runs, "second").get("first", {})
+    times = completion_times(runs)
+    n = len(seeds)
     return {"pairs": n, "seeds": seeds,
-            "first_mean_s": sum(a) / n if n else math.nan,
-            "second_mean_s": sum(b) / n if n else math.nan,
-            "difference_mean_s": mean, "difference_stderr_s": se,
+            "first_mean_s": sum(times["first"].values()) / n if n else math.nan,
+            "second_mean_s": sum(times["second"].values()) / n if n else math.nan,
+            "difference_mean_s": d.get("mean_s", math.nan),
+            "difference_stderr_s": d.get("stderr_s", math.nan) if n > 1 else math.nan,
             "first_contacts": sum(first[s]["contacts"] for s in seeds),
             "second_contacts": sum(second[s]["contacts"] for s in seeds),
             "not_done": sum(1 for s in first if s in second) - n}
