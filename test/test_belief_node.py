@@ -163,7 +163,7 @@ def test_help_exits_without_ros():
     exe = INSTALL / "hrc_belief" / "lib" / "hrc_belief" / "belief_tracker"
     out = subprocess.run([str(exe), "--help"], capture_output=True, text=True, timeout=30)
     assert out.returncode == 0
-    assert "beta" in out.stdout and "stale_timeout_s" in out.stdout and "/<id>/hand" in out.stdout
+    assert "hypotheses" in out.stdout and "stale_timeout_s" in out.stdout and "/<id>/hand" in out.stdout
     assert "belief_tracker: humans" not in out.stdout + out.stderr
 
 

@@ -10,7 +10,7 @@ from rcl_interfaces.srv import DescribeParameters, ListParameters, SetParameters
 NODES = {   # name: (package, executable, a float parameter of it)
     "world": ("hrc_sim", "world", "dt"),
     "human": ("hrc_sim", "human", "speed"),
-    "belief_tracker": ("hrc_belief", "belief_tracker", "beta"),
+    "belief_tracker": ("hrc_belief", "belief_tracker", "decay_tau_s"),
     "planner": ("hrc_planner", "planner", "time_budget_s"),
     "record": ("hrc_bag", "record", "flush_period_s"),
 }

@@ -6,24 +6,25 @@ human_ids:
   description: 'humans to track: hand on /<id>/hand, belief on /<id>/goal_belief'
   constraint: human ids; ['*'] = the ids /scene lists
 
-beta:
-  type: float
-  description: MaxEnt IOC rationality, 1/m, at the reference hand noise noise_ref (fitted by calibrate_belief)
-  range: [0.0, 1000000.0]
+hypotheses:
+  type: list
+  description: 'how hands may move, with prior weights: "ioc BETA RATE WEIGHT" (MaxEnt IOC, beta 1/m, goal-switch rate 1/s) or "direction K WEIGHT"'
+  constraint: 1-64 hypotheses; beta, k, weight > 0, rate >= 0
 
-adapt_to_noise:
-  type: bool
-  description: scale beta by (noise_ref / estimated hand noise)^2
-
-noise_ref:
+hypothesis_memory:
   type: float
-  description: 'm/sqrt(s): the hand noise beta was fitted at'
-  range: [1.0e-06, 1.0]
+  description: weight of the reaches before the last in the learned hypothesis weights
+  range: [0.0, 1.0]
 
-noise_gain:
+score_gain:
   type: float
-  description: weight of one sample in the running noise estimate
-  range: [1.0e-06, 1.0]
+  description: learning rate of the hypothesis weights per grasped reach (0 = keep the prior)
+  range: [0.0, 100.0]
+
+direction_window_s:
+  type: float
+  description: velocity window of the direction hypotheses, s
+  range: [0.0, 10.0]
 
 rest_speed:
   type: float

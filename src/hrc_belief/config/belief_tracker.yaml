@@ -5,17 +5,33 @@
     # Humans to track: hand on /<id>/hand, belief on /<id>/goal_belief. ["*"]: the ids
     # listed in /scene's human_ids (e.g. human_1, human_2 in the two_humans scenario).
     human_ids: ["human"]
-    # MaxEnt IOC rationality, 1/m, at the reference hand noise noise_ref. Fitted by maximum
-    # likelihood with calibrate_belief on hrc_sim's human core (default/cans12/cans24,
-    # training seeds 1000+); equals hrc_belief.goal_inference.DEFAULT_BETA.
-    beta: 4900.0
-    adapt_to_noise: true      # scale beta by (noise_ref / estimated hand noise)^2
-    noise_ref: 0.01           # m/sqrt(s): the hand noise beta was fitted at (hrc_sim's default)
-    noise_gain: 0.05          # weight of one sample in the running noise estimate
-    # Reset rules (see the README). rest_speed/rest_time_s/turn_cos chosen by the same fit.
+    # How hands may move, each a hypothesis with its prior weight: "ioc BETA RATE WEIGHT"
+    # (MaxEnt IOC, beta 1/m, goal-switch rate 1/s) or "direction K WEIGHT". The population
+    # prior fitted by calibrate_belief (every human preset and hand noise, training seeds
+    # 1000+); equals hrc_belief.goal_inference.DEFAULT_HYPOTHESES. The weights then learn
+    # the person from each grasped reach.
+    hypotheses: [
+      "ioc 40 0 0.165",
+      "ioc 40 0.5 0.181",
+      "ioc 79 0 0.03",
+      "ioc 79 0.5 0.238",
+      "ioc 79 2 0.018",
+      "ioc 159 0.5 0.026",
+      "ioc 632 0.5 0.035",
+      "ioc 632 2 0.093",
+      "ioc 632 5 0.078",
+      "ioc 5022 0 0.015",
+      "ioc 10022 0 0.037",
+      "ioc 20000 0 0.046",
+      "direction 30 0.036"]
+    hypothesis_memory: 0.97   # weight of the reaches before the last in the learned weights
+    score_gain: 1.0           # learning rate of the weights per grasped reach (0: the prior)
+    direction_window_s: 0.3   # velocity window of the direction hypotheses, s
+    # Reset rules (see the README). The turn rule is off (turn_cos -1): the switching
+    # hypotheses see a turn without it.
     rest_speed: 0.15          # m/s: a slower step is "still"
     rest_time_s: 0.1          # still this long => new reach at the rest point
-    turn_cos: 0.0             # step direction vs reach direction below this => turned around
+    turn_cos: -1.0            # step direction vs reach direction below this => turned around
     min_reach_m: 0.05         # the turn test needs a reach at least this long
     grasp_radius_m: 0.15      # a removed can this close to the hand was grasped by it
     # Staleness: no accepted hand point for stale_timeout_s => publish decaying beliefs

@@ -16,7 +16,7 @@ from rclpy.node import Node
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hrc_common.diagnostics import key_values
-from hrc_common.node_runner import node_main
+from hrc_common.node_runner import UsageError, node_main
 from hrc_common.params import declare
 from hrc_common.qos import reliable, sensor_data
 from hrc_common.ready import ReadyAnnouncer
@@ -38,7 +38,10 @@ class BeliefTrackerNode(Node):
         self.values = declare(self, SPEC, load_defaults())
         g = self.values.__getitem__
         self.human_ids = [str(h) for h in g("human_ids")]
-        self.core_params = inference_params(self.values)
+        try:
+            self.core_params = inference_params(self.values)
+        except ValueError as err:
+            raise UsageError(f"parameter hypotheses: {err}") from None
         self.frame_id = str(g("frame_id"))
         self.margin = float(g("workspace_margin_m"))
         self.height = float(g("workspace_height_m"))
@@ -271,8 +274,8 @@ class BeliefTrackerNode(Node):
                       "bad_scene_objects": self.bad_scene_objects,
                       "core_rejected": self.core_rejected,
                       "goals": len(est.goal_ids),
-                      "noise_estimate": f"{est.noise_estimate:.4f}",
                       "beta_effective": f"{est.beta_effective:.1f}",
+                      "model_confidence": f"{est.model_confidence:.3f}",
                       **{f"resets_{r}": n for r, n in est.reset_counts.items()},
                       "hand_age_s": "" if age is None else f"{age:.3f}",
                       **self.rej.values()}

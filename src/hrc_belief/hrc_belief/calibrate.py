@@ -1,11 +1,14 @@
-"""`calibrate_belief`: fit beta, and the reset rule's thresholds, by maximum likelihood.
+"""`calibrate_belief`: the population prior over the tracker's hypotheses about how hands move.
 
-For every combination of the reset parameters on a small grid the tracker is replayed over
-seeded simulated episodes (training seeds, disjoint from evaluate_belief's default seeds), and
-beta is fitted by maximising the likelihood of the true goal at every REACH step (a convex 1-D
-problem, see scoring.fit_scale). The combination with the lowest mean log-loss wins. The result
-is printed as a table and, on the last line, as one JSON object; the shipped defaults
-(goal_inference.DEFAULT_BETA and config/belief_tracker.yaml) are set from it by hand.
+A wide set of candidate hypotheses (MaxEnt IOC on a grid of beta and goal-switch rates, and
+direction-only ones on a grid of k) is replayed over seeded simulated episodes of every human
+preset and hand noise (training seeds, disjoint from evaluate_belief's), with the online
+learning off. Each candidate's probability of the true goal at every REACH step is recorded,
+and the mixture weights that minimise the mean log-loss (convex in the weights; each cell of
+scenario x preset x noise weighs the same) are found by EM. Weights below `--min-weight` are
+dropped and the rest renormalised: goal_inference.DEFAULT_HYPOTHESES and config/
+belief_tracker.yaml ship the result (set by hand from the printed list). The paper's single
+beta (DEFAULT_BETA) is fitted alongside, by maximum likelihood on the nominal hand.
 """
 from __future__ import annotations
 
@@ -15,81 +18,123 @@ import json
 import sys
 import time
 
-from .goal_inference import InferenceParams
-from .scoring import fit_scale, mean_log_loss, replay
+import numpy as np
+
+from .goal_inference import GoalInference, InferenceParams, format_hypothesis
+from .reach_model import REACH
+from .scoring import fit_scale, replay
 from .sources import make_episodes
 
-GRID = {
-    "rest_speed": (0.1, 0.15, 0.25),
-    "rest_time_s": (0.1, 0.3),
-    "turn_cos": (0.0, 0.5),
-}
-UPPER = 50000.0      # search bound for beta, 1/m
+BETAS = tuple(float(b) for b in np.round(np.geomspace(10.0, 20000.0, 12)))
+RATES = (0.0, 0.5, 2.0, 5.0)
+# Goal switches only for the vaguer hypotheses: a sharp one that may switch follows every
+# bend of a curved reach and is confidently wrong along it.
+SWITCH_BETA_MAX = 700.0
+DIRECTION_KS = (1.0, 3.0, 10.0, 30.0)
+UPPER = 50000.0      # search bound for the fixed beta, 1/m
 
 
-def calibrate(scenarios, reaches: int, seed: int, source: str = "auto", dt: float = 0.1,
-              noise: float = 0.01, grid: dict = GRID) -> dict:
-    data, used, per = [], None, {}
-    for name in scenarios:
-        eps, used = make_episodes(name, reaches, seed, source, dt, noise)
-        per[name] = eps
-        data.extend(eps)
+def candidates() -> tuple:
+    return tuple(("ioc", b, r, 1.0) for b in BETAS for r in RATES
+                 if r == 0.0 or b <= SWITCH_BETA_MAX) + \
+        tuple(("direction", k, 1.0) for k in DIRECTION_KS)
+
+
+def true_goal_probs(episodes, params: InferenceParams) -> np.ndarray:
+    """(steps, hypotheses): every hypothesis's P(true goal) at every REACH step."""
     rows = []
-    keys = list(grid)
-    for values in itertools.product(*(grid[k] for k in keys)):
-        params = InferenceParams(**dict(zip(keys, values)))
-        F, mask, true, *_ = replay(data, params).arrays()
-        beta = fit_scale(F["ioc"], mask, true, upper=UPPER)
-        rows.append({**dict(zip(keys, values)), "beta": beta,
-                     "log_loss": mean_log_loss(F["ioc"], mask, true, beta), "steps": len(true)})
-    best = min(rows, key=lambda r: r["log_loss"])
-    params = InferenceParams(**{k: best[k] for k in keys})
-    per_scenario = {}
-    for name, eps in per.items():
-        F, mask, true, *_ = replay(eps, params).arrays()
-        b = fit_scale(F["ioc"], mask, true, upper=UPPER)
-        per_scenario[name] = {"beta": b, "log_loss": mean_log_loss(F["ioc"], mask, true, b),
-                              "log_loss_at_best": mean_log_loss(F["ioc"], mask, true,
-                                                                best["beta"])}
-    F, mask, true, *_ = replay(data, params).arrays()
-    curve = {b: mean_log_loss(F["ioc"], mask, true, b)
-             for b in (10.0, 100.0, 300.0, 1000.0, 2000.0, 5000.0, 10000.0, 30000.0)}
-    return {"source": used, "scenarios": list(scenarios), "reaches_per_scenario": reaches,
-            "seed": seed, "dt": dt, "noise": noise, "grid": rows, "best": best,
-            "per_scenario": per_scenario, "log_loss_vs_beta": curve}
+    for ep in episodes:
+        est = GoalInference(params)
+        pos = dict(zip(ep.goal_ids, ep.goals))
+        current = None
+        for k in range(len(ep.t)):
+            if ep.remaining[k] != current:
+                current = ep.remaining[k]
+                est.set_goals(list(current), np.array([pos[g] for g in current]).reshape(-1, 3))
+            est.update(float(ep.t[k]), ep.hand[k])
+            goal = ep.goal[k]
+            if ep.phase[k] == REACH and goal in current:
+                rows.append(np.exp(est.conditional_log_probs()[est.goal_ids.index(goal)]))
+    return np.array(rows)
+
+
+def fit_mixture(cells: list[np.ndarray], iters: int = 500) -> tuple[np.ndarray, float]:
+    """EM for the weights w minimising mean over cells of mean -log(P_cell @ w)."""
+    n_h = cells[0].shape[1]
+    w = np.full(n_h, 1.0 / n_h)
+    for _ in range(iters):
+        new = np.zeros(n_h)
+        for P in cells:
+            r = P * w
+            r /= np.maximum(r.sum(axis=1, keepdims=True), 1e-300)
+            new += r.mean(axis=0)
+        w = new / len(cells)
+    loss = float(np.mean([-np.log(np.maximum(P @ w, 1e-300)).mean() for P in cells]))
+    return w, loss
+
+
+def calibrate(scenarios, humans, noises, reaches: int, seed: int, dt: float = 0.1,
+              min_weight: float = 0.01) -> dict:
+    cands = candidates()
+    params = InferenceParams(hypotheses=cands, score_gain=0.0)
+    cells, names, nominal = [], [], []
+    for sc, hu, nz in itertools.product(scenarios, humans, noises):
+        eps, used = make_episodes(sc, reaches, seed, "hrc_sim", dt, nz, human=hu)
+        cells.append(true_goal_probs(eps, params))
+        names.append(f"{sc}/{hu}/{nz:g}")
+        if hu == "nominal" and nz == noises[0]:
+            nominal.extend(eps)
+    w, loss = fit_mixture(cells)
+    keep = w >= min_weight
+    shipped = [(*c[:-1], round(float(x / w[keep].sum()), 3)) for c, x, k in zip(cands, w, keep)
+               if k]
+    wk = np.where(keep, w, 0.0)
+    wk /= wk.sum()
+    per_cell = {n: float(-np.log(np.maximum(P @ wk, 1e-300)).mean()) for n, P in zip(names, cells)}
+    F, mask, true, *_ = replay(nominal, InferenceParams()).arrays()
+    beta = fit_scale(F["ioc"], mask, true, upper=UPPER)
+    return {"scenarios": list(scenarios), "humans": list(humans), "noises": list(noises),
+            "reaches_per_cell": reaches, "seed": seed, "dt": dt, "log_loss_full": loss,
+            "log_loss_pruned": float(np.mean(list(per_cell.values()))),
+            "per_cell_log_loss": per_cell, "hypotheses": shipped,
+            "fixed_beta_nominal": beta, "candidates": len(cands)}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="calibrate_belief", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenario", action="append",
-                    help="scenario name (repeatable; default: default, cans12, cans24)")
-    ap.add_argument("--reaches", type=int, default=300, help="reaches per scenario")
-    ap.add_argument("--seed", type=int, default=1000, help="first training seed")
-    ap.add_argument("--source", default="auto", choices=("auto", "hrc_sim", "model"))
+    ap.add_argument("--scenario", default="default,cans12,cans24",
+                    help="comma-separated scenarios (default: default,cans12,cans24)")
+    ap.add_argument("--human", default="nominal,curved,erratic",
+                    help="comma-separated hrc_sim presets (default: nominal,curved,erratic)")
+    ap.add_argument("--noise", default="0.01,0.05,0.1",
+                    help="comma-separated hand noises, m/sqrt(s) (default: 0.01,0.05,0.1)")
+    ap.add_argument("--reaches", type=int, default=100, help="reaches per cell (default 100)")
+    ap.add_argument("--seed", type=int, default=1000, help="first training seed (default 1000)")
     ap.add_argument("--dt", type=float, default=0.1, help="hand point period, s")
-    ap.add_argument("--noise", type=float, default=0.01, help="hand noise, m/sqrt(s)")
+    ap.add_argument("--min-weight", type=float, default=0.01,
+                    help="hypotheses lighter than this are dropped (default 0.01)")
     ap.add_argument("--json", help="also write the result to this file")
     a = ap.parse_args(argv)
+    split = lambda s: [x.strip() for x in s.split(",") if x.strip()]  # noqa: E731
     t0 = time.perf_counter()
-    res = calibrate(a.scenario or ["default", "cans12", "cans24"], a.reaches, a.seed, a.source,
-                    a.dt, a.noise)
+    res = calibrate(split(a.scenario), split(a.human), [float(x) for x in split(a.noise)],
+                    a.reaches, a.seed, a.dt, a.min_weight)
     res["seconds"] = time.perf_counter() - t0
-    print(f"source: {res['source']}, scenarios: {', '.join(res['scenarios'])}, "
-          f"{a.reaches} reaches each, seeds from {a.seed}")
-    print(f"{'rest_speed':>10} {'rest_time_s':>11} {'turn_cos':>8} {'beta':>9} {'log_loss':>9}")
-    for r in sorted(res["grid"], key=lambda r: r["log_loss"]):
-        print(f"{r['rest_speed']:10.2f} {r['rest_time_s']:11.2f} {r['turn_cos']:8.2f} "
-              f"{r['beta']:9.1f} {r['log_loss']:9.4f}")
-    print("best thresholds, beta fitted per scenario:")
-    for name, r in res["per_scenario"].items():
-        print(f"  {name:12s} beta {r['beta']:9.1f}  log_loss {r['log_loss']:.4f} "
-              f"(at the pooled beta {r['log_loss_at_best']:.4f})")
-    print("pooled log-loss vs beta: " + ", ".join(
-        f"{b:g}: {v:.4f}" for b, v in res["log_loss_vs_beta"].items()))
+    print(f"{res['candidates']} candidate hypotheses, {len(res['per_cell_log_loss'])} cells of "
+          f"{a.reaches} reaches, seeds from {a.seed}")
+    print(f"mixture log-loss {res['log_loss_full']:.4f} (all), {res['log_loss_pruned']:.4f} "
+          f"(kept {len(res['hypotheses'])})")
+    for name, v in res["per_cell_log_loss"].items():
+        print(f"  {name:28s} {v:.4f}")
+    print("hypotheses:")
+    for h in res["hypotheses"]:
+        print(f'  "{format_hypothesis(h)}"')
+    print(f"fixed beta on the nominal hand: {res['fixed_beta_nominal']:.1f}")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(res, f, indent=1)
-    print(json.dumps({"best": res["best"], "source": res["source"],
+    print(json.dumps({"hypotheses": [format_hypothesis(h) for h in res["hypotheses"]],
+                      "fixed_beta_nominal": res["fixed_beta_nominal"],
                       "seconds": round(res["seconds"], 1)}))
     return 0
 

@@ -1,35 +1,45 @@
-"""Which goal is a hand reaching for: MaxEnt inverse optimal control (paper, section III-E).
+"""Which goal is a hand reaching for: MaxEnt inverse optimal control (paper, section III-E),
+with the tracker's confidence in its own model of the hand inferred online.
 
-For one hand with reach start p_0 and latest point p_t, and goal positions g in G,
+For one hand with reach start p_0 and latest point p_t, and goal positions g in G, the paper's
+belief is
 
     P(g | xi_{p0->pt}) = prior(g) exp(-beta C(g)) / Z,
     C(g) = sum_i |x_i - x_{i-1}| + |g - p_t| - |g - p_0|.
 
-The travelled length sum_i |x_i - x_{i-1}| is the same for every goal, so it cancels in Z:
-the posterior depends only on the goal-dependent part d_t(g) - d_0(g), which stays bounded by
-2 |p_t - p_0| however long the hand has moved. `cost()` still returns the paper's full C.
-Normalisation is a log-sum-exp, so far goals and large beta cannot underflow to 0/0.
+One beta fits one kind of hand: the belief is well calibrated for the hand beta was fitted on
+and overconfident for a noisier, curving or goal-switching one. So the tracker keeps several
+*hypotheses* h about how the hand moves, each a predictor of the goal:
 
-Pure Python + numpy (no rclpy): the node, the evaluation and the planner call the same code.
-Each update costs O(|G|): one distance per goal plus O(1) bookkeeping for the reset rules.
+  * ("ioc", beta, rate): the MaxEnt step model. A step of length L is von Mises-Fisher around
+    the way to the goal with concentration beta L; summed over a reach its goal term
+    telescopes to -beta (d_t - d_0), the paper's cost. With rate > 0 the goal may change
+    during the reach at that hazard (1/s): a hidden Markov model over goals, which forgets
+    old motion at that rate.
+  * ("direction", k): P(g) ~ exp(k cos(v, g - p_t)), v the motion over the last
+    direction_window_s: for hands whose path is not straight at all.
+
+P(goal) is the mixture sum_h w_h P(goal | h). The weights w_h start from a population prior
+(fitted by calibrate_belief on simulated hands of every kind, training seeds) and learn the
+person: at each grasp the reach's goal is known, and every hypothesis's mean log-probability
+of it over the reach joins its log-weight (exponential weights on the log-loss; older reaches
+fade by hypothesis_memory). Each P(goal | h) is a log-sum-exp (max subtracted), so far goals
+and large beta cannot underflow. One update is O(|G| |H|).
+
+Pure Python + numpy (no rclpy): the node, the evaluation and the runner call the same code.
 
 Rules for what a real table brings (each documented in the README):
   * goals removed: they leave G and the rest is renormalised; if the removed goal was within
     `grasp_radius_m` of the hand (the hand took it) or was the most likely goal (the hand's
     target vanished, it will retarget), the reach restarts at the current point;
-  * goals added / moved: their d_0 is computed from the current p_0 (they start from the prior);
-  * new reach: p_0 is reset (and the belief returns to the prior) after a grasp; when the
-    hand has been still (steps slower than `rest_speed`) for `rest_time_s`, at the rest point
-    (e.g. at a drop-off: the next motion starts from there); when it turns around (a moving
-    step whose cosine with the reach direction p_{t-1} - p_0 is below `turn_cos`, p_0 := the
-    turning point p_{t-1}); and after a gap in the data longer than `stale_timeout_s`;
-  * hand at rest: still points are used (they carry no motion, so the belief barely moves);
-    rest only matters for the reset above;
-  * noise: the belief uses only p_0 and p_t, so position noise enters once (it does not
-    accumulate along the path); the one-step rest/turn tests rely on a reaching step (~5 cm
-    at 0.5 m/s, 10 Hz) being long against the per-step noise (~3 mm for hrc_sim's default);
-    and with `adapt_to_noise` beta is scaled by (noise_ref / sigma)^2, sigma the hand's noise
-    estimated online from consecutive steps (the ML beta scales as 1/sigma^2);
+  * goals added / moved: they start from their prior share;
+  * new reach: the belief returns to the prior after a grasp; when the hand has been still
+    (steps slower than `rest_speed`) for `rest_time_s`, at the rest point (e.g. at a
+    drop-off: the next motion starts from there); optionally when it turns around (a moving
+    step whose cosine with the reach direction p_{t-1} - p_0 is below `turn_cos`; off by
+    default: the switching hypotheses see a turn); and after a gap in the data longer than
+    `stale_timeout_s`;
+  * hand at rest: a still step carries no evidence;
   * prior: uniform unless weights are given per goal id (unknown ids weigh 1);
   * stale hand: `decayed(age)` mixes the last belief with the prior, weight
     w = exp(-(age - timeout)/tau) on the belief, so it slides to the prior as w -> 0.
@@ -42,58 +52,131 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-# Fitted by maximum likelihood on simulated reaches (`calibrate_belief`, see the README); the
-# node's default in config/belief_tracker.yaml is the same number (a test checks it).
+from .step_kernel import evidence_step
+
+_NO_EPS = np.zeros(0)
+
+# The paper's single beta, fitted by maximum likelihood on simulated nominal reaches
+# (`calibrate_belief`): the fixed-beta variant of the tracker (`fixed_beta_params`).
 DEFAULT_BETA = 4900.0
 
-# -E[ln(chi2_3 / 3)] = -(digamma(3/2) + ln(2/3)): turns a mean of log samples into ln sigma^2.
-_LOG_CHI2_3_BIAS = 0.3689
+# The population prior over hypotheses, fitted by `calibrate_belief` (EM on the mixture's
+# log-loss over every human preset and hand noise, training seeds; weights below 1 % dropped).
+# ("ioc", beta 1/m, switch rate 1/s, weight) or ("direction", k, weight). config/
+# belief_tracker.yaml ships the same list (a test checks it).
+DEFAULT_HYPOTHESES: tuple = (
+    ("ioc", 40.0, 0.0, 0.165),
+    ("ioc", 40.0, 0.5, 0.181),
+    ("ioc", 79.0, 0.0, 0.03),
+    ("ioc", 79.0, 0.5, 0.238),
+    ("ioc", 79.0, 2.0, 0.018),
+    ("ioc", 159.0, 0.5, 0.026),
+    ("ioc", 632.0, 0.5, 0.035),
+    ("ioc", 632.0, 2.0, 0.093),
+    ("ioc", 632.0, 5.0, 0.078),
+    ("ioc", 5022.0, 0.0, 0.015),
+    ("ioc", 10022.0, 0.0, 0.037),
+    ("ioc", 20000.0, 0.0, 0.046),
+    ("direction", 30.0, 0.036),
+)
 
 # Coordinates beyond this (m) are rejected: far beyond any table, and squares stay finite.
 MAX_ABS_COORD = 1e6
 
+# A reach's steps kept for its score at the grasp (a hand that never rests: the first ones).
+MAX_SCORED_STEPS = 300
+
 RESET_REASONS = ("start", "grasp", "target_removed", "rest", "turn", "gap", "manual")
+
+
+def parse_hypothesis(text: str) -> tuple:
+    """'ioc BETA RATE WEIGHT' or 'direction K WEIGHT' (the node's string form) -> a tuple."""
+    parts = str(text).split()
+    try:
+        if parts and parts[0] == "ioc" and len(parts) == 4:
+            return ("ioc", float(parts[1]), float(parts[2]), float(parts[3]))
+        if parts and parts[0] == "direction" and len(parts) == 3:
+            return ("direction", float(parts[1]), float(parts[2]))
+    except ValueError:
+        pass
+    raise ValueError(f"hypothesis {text!r}: expected 'ioc BETA RATE WEIGHT' or "
+                     f"'direction K WEIGHT'")
+
+
+def format_hypothesis(h: tuple) -> str:
+    return " ".join([h[0], *(f"{x:g}" for x in h[1:])])
 
 
 @dataclass(frozen=True)
 class InferenceParams:
     """Tuning of the estimator and of its reset rules (SI units)."""
 
-    beta: float = DEFAULT_BETA          # rationality, 1/m: how sharp the belief is
+    hypotheses: tuple = DEFAULT_HYPOTHESES   # how the hand may move, with prior weights
+    hypothesis_memory: float = 0.97     # weight of the reaches before the last one
+    score_gain: float = 1.0             # learning rate of the weights per grasped reach
+    score_floor: float = 0.01           # uniform share in the scores: bounds one step's loss
+    motion_evidence: tuple = (0.0, 0.3, 1.0)   # tempering of the motion likelihood (a grid)
+    direction_window_s: float = 0.3     # s: velocity window of the direction hypotheses
     rest_speed: float = 0.15            # m/s: a step slower than this is "still"
     rest_time_s: float = 0.1            # still this long => new reach (at the rest point)
-    turn_cos: float = 0.0               # cos(velocity, reach direction) below this => turned around
+    turn_cos: float = -1.0              # cos(velocity, reach direction) below this => turned around
     min_reach_m: float = 0.05           # the turn test needs a reach at least this long
     grasp_radius_m: float = 0.15        # a removed goal this close to the last point was grasped
     stale_timeout_s: float = 0.5        # silence longer than this: stale (decay) / new reach
     decay_tau_s: float = 1.0            # time constant of the decay toward the prior
-    adapt_to_noise: bool = True         # scale beta by (noise_ref / estimated hand noise)^2
-    noise_ref: float = 0.01             # m/sqrt(s): the hand noise beta was fitted at
-    noise_gain: float = 0.05            # weight of one sample in the running noise estimate
 
     def __post_init__(self):
-        for name in ("beta", "rest_speed", "rest_time_s", "min_reach_m",
-                     "grasp_radius_m", "stale_timeout_s", "decay_tau_s", "noise_ref",
-                     "noise_gain"):
+        for name in ("hypothesis_memory", "score_gain", "score_floor", "direction_window_s",
+                     "rest_speed",
+                     "rest_time_s", "min_reach_m", "grasp_radius_m", "stale_timeout_s",
+                     "decay_tau_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"InferenceParams.{name} must be finite and >= 0, got {value}")
         if not (math.isfinite(self.turn_cos) and -1.0 <= self.turn_cos <= 1.0):
             raise ValueError(f"InferenceParams.turn_cos must be in [-1, 1], got {self.turn_cos}")
-        if self.decay_tau_s <= 0.0 or self.noise_ref <= 0.0 or not 0.0 < self.noise_gain <= 1.0:
-            raise ValueError("InferenceParams: decay_tau_s and noise_ref must be > 0, "
-                             "noise_gain in (0, 1]")
+        if self.decay_tau_s <= 0.0 or self.hypothesis_memory > 1.0 or self.score_floor > 1.0:
+            raise ValueError("InferenceParams: decay_tau_s must be > 0, hypothesis_memory and "
+                             "score_floor <= 1")
+        hyps = tuple(parse_hypothesis(h) if isinstance(h, str) else tuple(h)
+                     for h in self.hypotheses)
+        if not 1 <= len(hyps) <= 64:
+            raise ValueError("InferenceParams.hypotheses: 1 to 64 hypotheses")
+        for h in hyps:
+            ok = (h[0] == "ioc" and len(h) == 4) or (h[0] == "direction" and len(h) == 3)
+            nums = h[1:] if ok else ()
+            if not ok or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in nums) \
+                    or nums[-1] <= 0 or (h[0] == "ioc" and (h[1] <= 0 or h[2] < 0)) \
+                    or (h[0] == "direction" and h[1] < 0):
+                raise ValueError(f"InferenceParams.hypotheses: bad hypothesis {h!r} (beta > 0, "
+                                 f"rate >= 0, k >= 0, weight > 0)")
+        object.__setattr__(self, "hypotheses", tuple((h[0], *map(float, h[1:])) for h in hyps))
+        lams = tuple(float(x) for x in self.motion_evidence)
+        if not 1 <= len(lams) <= 8 or not all(0.0 <= x <= 1.0 for x in lams):
+            raise ValueError(f"InferenceParams.motion_evidence: 1 to 8 numbers in [0, 1], got "
+                             f"{self.motion_evidence!r}")
+        object.__setattr__(self, "motion_evidence", lams)
 
     def with_(self, **changes) -> "InferenceParams":
         return replace(self, **changes)
 
 
-def _log_normalise(logits: np.ndarray) -> np.ndarray:
-    """Probabilities from unnormalised log-weights by log-sum-exp (no underflow, no 0/0)."""
-    if logits.size == 0:
-        return logits.copy()
-    e = np.exp(logits - logits.max())
-    return e / e.sum()
+def fixed_beta_params(params: InferenceParams | None = None,
+                      beta: float = DEFAULT_BETA) -> InferenceParams:
+    """The paper's tracker: one hypothesis, MaxEnt IOC with a fixed beta and no goal changes."""
+    return (params or InferenceParams()).with_(hypotheses=(("ioc", float(beta), 0.0, 1.0),))
+
+
+def _lse(v: np.ndarray) -> float:
+    m = float(v.max())
+    return m + math.log(float(np.exp(v - m).sum())) if math.isfinite(m) else m
+
+
+def _lse_cols(a: np.ndarray) -> np.ndarray:
+    """log-sum-exp of each column of a 2-D array (over goals)."""
+    m = a.max(axis=0)
+    m = np.where(np.isfinite(m), m, 0.0)
+    return m + np.log(np.exp(a - m[None, :]).sum(axis=0))
 
 
 class GoalInference:
@@ -101,15 +184,50 @@ class GoalInference:
 
     def __init__(self, params: InferenceParams | None = None,
                  goal_ids: Sequence[str] = (), goals: np.ndarray | Sequence = (),
-                 prior: Mapping[str, float] | None = None):
-        self.params = params or InferenceParams()
+                 prior: Mapping[str, float] | None = None, learned: tuple | None = None):
+        """learned: another tracker's `learned_state()` (the same hypotheses) to go on
+        from what it learned of this person."""
+        self.params = prm = params or InferenceParams()
+        # columns: MaxEnt hypotheses without goal changes, then with, then direction ones
+        ioc = [h for h in prm.hypotheses if h[0] == "ioc" and h[2] == 0.0] + \
+            [h for h in prm.hypotheses if h[0] == "ioc" and h[2] > 0.0]
+        dirs = [h for h in prm.hypotheses if h[0] == "direction"]
+        self._hypotheses = ioc + dirs
+        self._betas = np.array([h[1] for h in ioc])
+        self._rates = np.array([h[2] for h in ioc])
+        first = int(np.sum(self._rates == 0.0))
+        self._switching = slice(first, len(ioc))            # columns with goal changes
+        self._any_switch = first < len(ioc)
+        self._dir_scales = np.array([h[1] for h in dirs])
+        self._n_ioc = len(ioc)
+        w = np.array([h[-1] for h in ioc] + [h[-1] for h in dirs])
+        self._log_w_base = np.log(w / w.sum())          # the population prior
+        self._learned = np.zeros(w.size)                # from grasped reaches, decayed
+        self._log_w = self._log_w_base.copy()           # weights at the reach's start
+        self._motion = np.zeros(w.size)                 # motion log-likelihood in this reach
+        # The motion likelihood enters the weights tempered by lam, for each lam of a grid;
+        # the lam-mixtures are mixed by weights v, learned like the hypotheses'.
+        self._lams = np.array(prm.motion_evidence)
+        self._learn_motion = bool(self._lams.any()) and w.size > 1
+        self._v_learned = np.zeros(self._lams.size)
+        self._v = np.full(self._lams.size, 1.0 / self._lams.size)
+        self._W = np.repeat(np.exp(self._log_w)[:, None], self._lams.size, axis=1)
+        self._eps_dt, self._eps = None, None            # switch probabilities per step period
         self._prior_weights: dict[str, float] = {}
         self.goal_ids: list[str] = []
         self._goals = np.zeros((0, 3))
         self._log_prior = np.zeros(0)
         self._d0 = np.zeros(0)
         self._excess = np.zeros(0)        # d_t - d_0 per goal
+        self._cond = np.zeros((0, w.size))   # log P(goal | hypothesis), one column each
+        self._steps: list = []            # (goal ids, P(goal | h), P(goal | lam)) per step
+        self._segment = None              # (goal ids, score, n, end point) of the last reach
+        self._pending = None              # (mean score, goal point) of a grasp not yet confirmed
         self._probs = np.zeros(0)
+        self._history: list = []          # (t, p) for the direction window
+        self._d_used = np.zeros(0)        # distances from the last point used as evidence
+        self._p_used: np.ndarray | None = None
+        self._t_used: float | None = None
         self.p0: np.ndarray | None = None
         self.p_last: np.ndarray | None = None
         self.t_last: float | None = None
@@ -120,13 +238,19 @@ class GoalInference:
         self.reset_counts = {r: 0 for r in RESET_REASONS}
         self._rest_since: float | None = None
         self._rest_restarted = False
-        self._noise_var = self.params.noise_ref ** 2    # running estimate, (m/sqrt(s))^2
-        self._noise_samples = 0
-        self._prev_step: tuple | None = None            # (dt, sx, sy, sz) of the last moving step
-        self._beta = self.params.beta                   # effective beta
+        if learned is not None:
+            h, v = (np.array(x, dtype=float) for x in learned)
+            if h.shape != self._learned.shape or v.shape != self._v_learned.shape:
+                raise ValueError("learned state of other hypotheses or motion-evidence grid")
+            self._learned, self._v_learned = h, v
         if prior:
             self.set_prior(prior)
         self.set_goals(goal_ids, goals)
+
+    def learned_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the tracker learned of this person from grasped reaches (log-weights of the
+        hypotheses and of the motion-evidence grid), for a new tracker of the same person."""
+        return self._learned.copy(), self._v_learned.copy()
 
     # -- configuration -----------------------------------------------------------------------
     def set_prior(self, weights: Mapping[str, float] | None) -> None:
@@ -137,19 +261,25 @@ class GoalInference:
             if not (math.isfinite(w) and w > 0.0):
                 raise ValueError(f"prior weight of {gid!r} must be finite and > 0, got {w}")
             clean[str(gid)] = w
+        old = self._log_prior
         self._prior_weights = clean
         self._rebuild_prior()
-        self._recompute()
+        if self._cond.shape[0] == old.size and old.size:
+            cond = self._cond + (self._log_prior - old)[:, None]
+            self._cond = cond - _lse_cols(cond)[None, :]
+        self._marginalise()
 
     def _rebuild_prior(self) -> None:
         w = np.array([self._prior_weights.get(g, 1.0) for g in self.goal_ids], dtype=float)
         self._log_prior = np.log(w / w.sum()) if w.size else w
+        self._prior_p = np.exp(self._log_prior)
 
     def set_goals(self, goal_ids: Sequence[str], goals: np.ndarray | Sequence) -> list[str]:
         """Replace the goal set (ids and positions). Returns the ids that were removed.
 
         Removal renormalises over the rest; a removed goal near the hand or the current most
         likely goal restarts the reach at the hand's last point (see the module docstring).
+        A new or moved goal starts from its prior share.
         """
         ids = [str(g) for g in goal_ids]
         pos = np.asarray(goals, dtype=float).reshape(len(ids), 3) if ids else np.zeros((0, 3))
@@ -166,17 +296,42 @@ class GoalInference:
                 i = self.goal_ids.index(gid)
                 if np.linalg.norm(self._goals[i] - self.p_last) <= self.params.grasp_radius_m:
                     restart = "grasp"
+                    self._grasped(gid, self._goals[i])
                     break
                 if gid == best and self._probs.size > 1:
                     restart = "target_removed"
+        old_index = {g: i for i, g in enumerate(self.goal_ids)}
+        kept = [old_index.get(g) for g in ids]
+        kept = [k if k is not None and np.array_equal(self._goals[k], pos[j]) else None
+                for j, k in enumerate(kept)]
+        old_cond = self._cond
         self.goal_ids = ids
         self._goals = pos
         self._rebuild_prior()
         if restart is not None:
             self._start_reach(self.t_last, self.p_last, restart)
-        else:
-            self._d0 = self._dist(self.p0) if self.p0 is not None else np.zeros(len(ids))
-            self._recompute()
+            return removed
+        n_h = self._log_w.size
+        cond = np.full((len(ids), n_h), -np.inf)
+        have = [j for j, k in enumerate(kept) if k is not None]
+        fresh = [j for j, k in enumerate(kept) if k is None]
+        if have:
+            cond[have] = old_cond[[kept[j] for j in have]]
+            if fresh:       # a new goal gets its prior share, the others keep their ratios
+                share = float(np.exp(self._log_prior[fresh]).sum())
+                cond[have] += math.log(max(1.0 - share, 1e-300)) - _lse_cols(cond[have])[None, :]
+                cond[fresh] = self._log_prior[fresh][:, None]
+            else:
+                cond -= _lse_cols(cond)[None, :]
+        elif fresh:
+            cond[fresh] = self._log_prior[fresh][:, None]
+        self._cond = cond
+        self._d0 = self._dist(self.p0) if self.p0 is not None else np.zeros(len(ids))
+        self._d_used = self._dist(self._p_used) if self._p_used is not None \
+            else np.zeros(len(ids))
+        self._excess = self._dist(self.p_last) - self._d0 if self.p_last is not None \
+            else np.zeros(len(ids))
+        self._marginalise()
         return removed
 
     # -- the estimator -----------------------------------------------------------------------
@@ -184,28 +339,117 @@ class GoalInference:
         diff = self._goals - p
         return np.sqrt(np.einsum("ij,ij->i", diff, diff))
 
-    def _recompute(self) -> None:
-        if self.p_last is None or self._goals.shape[0] == 0:
-            self._excess = np.zeros(len(self.goal_ids))
-        else:
-            self._excess = self._dist(self.p_last) - self._d0
-        self._probs = _log_normalise(self._log_prior - self._beta * self._excess)
+    def _marginalise(self) -> None:
+        """P(goal) = sum_h w_h P(goal | h)."""
+        if self._cond.shape[0] == 0:
+            self._probs = np.zeros(0)
+            return
+        e = np.exp(self._cond - self._cond.max(axis=0))
+        e /= e.sum(axis=0)
+        g = (e @ self._W) @ self._v
+        self._probs = g / g.sum()
+
+    def _grasped(self, goal_id: str, goal_xyz: np.ndarray) -> None:
+        """A goal near the hand left the table: the reach that ended there is scored when the
+        hand then rests at it (a grasp lingers; a hand carrying a can past another does not).
+        When the hand came to rest at the can just before (a rest reset), that reach is the
+        one scored."""
+        self._pending = None
+        steps = self._steps
+        if len(steps) < 2 and self._segment is not None:
+            steps, end = self._segment
+            if np.linalg.norm(goal_xyz - end) > self.params.grasp_radius_m:
+                return
+        rows = [(np.concatenate((e[ids.index(goal_id)], mix[ids.index(goal_id)])), len(ids))
+                for ids, e, mix in steps if goal_id in ids]
+        if len(rows) < 2:
+            return
+        # log-probabilities mixed with a uniform share, so that one step a hypothesis got
+        # badly wrong costs it at most log(|G| / score_floor)
+        fl = self.params.score_floor
+        p = np.array([r for r, _ in rows])
+        share = np.array([fl / n for _, n in rows])[:, None]
+        self._pending = (np.log(p * (1.0 - fl) + share).mean(axis=0),
+                         np.array(goal_xyz, dtype=float))
+
+    def _learn(self, mean_score: np.ndarray) -> None:
+        """Each hypothesis's mean log-probability of the grasped goal over its reach joins
+        its log-weight for the reaches to come (exponential weights on the log-loss; older
+        reaches fade by hypothesis_memory)."""
+        gain = self.params.score_gain * mean_score
+        if not np.all(np.isfinite(gain)):
+            return
+        h, mem = self._learned.size, self.params.hypothesis_memory
+        self._learned = mem * self._learned + (gain[:h] - gain[:h].max())
+        self._v_learned = mem * self._v_learned + (gain[h:] - gain[h:].max())
 
     def _start_reach(self, t: float | None, p: np.ndarray | None, reason: str) -> None:
+        if len(self._steps) >= 2 and self.p_last is not None:
+            self._segment = (self._steps, self.p_last.copy())
+        n_h = self._log_w.size
+        self._steps = []
         self.p0 = None if p is None else np.array(p, dtype=float)
+        self._p_used, self._t_used = self.p0, t
         self.reach_start_t = t
         self.points_in_reach = 1 if p is not None else 0
         self.path_length = 0.0
         self.last_reset_reason = reason
         self.reset_counts[reason] = self.reset_counts.get(reason, 0) + 1
         self._d0 = self._dist(self.p0) if p is not None else np.zeros(len(self.goal_ids))
+        self._d_used = self._d0.copy()
         self._excess = np.zeros(len(self.goal_ids))
-        self._probs = _log_normalise(self._log_prior.copy())
+        lw = self._log_w_base + self._learned
+        self._log_w = lw - _lse(lw)
+        self._motion = np.zeros(lw.size)
+        self._W = np.repeat(np.exp(self._log_w)[:, None], self._lams.size, axis=1)
+        v = np.exp(self._v_learned - self._v_learned.max())
+        self._v = v / v.sum()
+        self._cond = np.repeat(self._log_prior[:, None], n_h, axis=1)
+        self._marginalise()
         self._rest_since, self._rest_restarted = None, False
 
     def reset(self, reason: str = "manual") -> None:
         """Start a new reach at the last point (e.g. on an external event)."""
         self._start_reach(self.t_last, self.p_last, reason)
+
+    def _evidence(self, t: float, pt: np.ndarray) -> np.ndarray:
+        """One step of the hand, from the last point used to pt, as evidence for every
+        hypothesis; returns the distances from pt to the goals. The arithmetic is
+        step_kernel.evidence_step's.
+
+        MaxEnt IOC: a step of length L whose direction is von Mises-Fisher around the way to
+        the goal with concentration beta L has log-likelihood -beta Delta(g) + terms that do
+        not depend on the goal, Delta(g) the step's change of the distance to g: summed over a
+        reach, the paper's -beta (d_t - d_0). Before the step, at the hypothesis's rate, the
+        goal may have changed to one drawn from the prior (a hidden Markov model over goals).
+        Direction hypotheses: log prior + k cos(v, g - p_t), v the motion over the last
+        direction_window_s. Each hypothesis's weight in the lam-mixture is its weight at the
+        reach's start times its motion likelihood so far (the von Mises-Fisher direction
+        density; any direction alike for a direction hypothesis) to the power lam.
+        """
+        n_g, n_h = self._cond.shape
+        if n_g == 0 or t <= self._t_used:
+            return self._dist(pt)
+        if self._any_switch:
+            dt = t - self._t_used
+            if self._eps_dt is None or abs(dt - self._eps_dt) > 1e-9:
+                self._eps_dt = dt
+                self._eps = -np.expm1(-self._rates[self._switching] * dt)
+            eps, first = self._eps, self._switching.start
+        else:
+            eps, first = _NO_EPS, self._n_ioc
+        d, e = np.empty(n_g), np.empty((n_g, n_h))
+        mix, probs = np.empty((n_g, self._lams.size)), np.empty(n_g)
+        step = pt - self._p_used
+        evidence_step(self._cond, e, mix, probs, d, self._d_used, self._goals, pt,
+                      math.sqrt(float(step @ step)), pt - self._history[0][1], self._betas,
+                      first, eps, self._prior_p, self._log_prior, self._dir_scales, self._log_w,
+                      self._motion, self._lams, self._W, self._v, self._learn_motion)
+        if len(self._steps) < MAX_SCORED_STEPS:     # kept to score the reach at a grasp
+            self._steps.append((self.goal_ids, e, mix))
+        self._d_used, self._p_used, self._t_used = d, pt, t
+        self._probs = probs
+        return d
 
     def update(self, t: float, p: Sequence[float]) -> np.ndarray:
         """Add hand point p (m, world) at time t (s, increasing); returns the probabilities.
@@ -224,12 +468,17 @@ class GoalInference:
         if t_prev is not None and t <= t_prev:
             raise ValueError(f"time {t} is not after the previous point's {t_prev}")
         pt = np.array((x, y, z))
+        h = self._history
+        h.append((t, pt))
+        while len(h) > 2 and t - h[1][0] >= prm.direction_window_s:
+            h.pop(0)
         if t_prev is None:
             self.t_last, self.p_last = t, pt
             self._start_reach(t, pt, "start")
             return self._probs
         if t - t_prev > prm.stale_timeout_s:
             self.t_last, self.p_last = t, pt
+            self._history = [(t, pt)]
             self._start_reach(t, pt, "gap")
             return self._probs
         qx, qy, qz = self.p_last.tolist()
@@ -237,42 +486,11 @@ class GoalInference:
         self.t_last, self.p_last = t, pt
         self.points_in_reach += 1
         if self._motion_reset(t, x, y, z, t_prev, qx, qy, qz) is not None:
-            self._prev_step = None
             return self._probs
-        if prm.adapt_to_noise:
-            self._track_noise(t - t_prev, x - qx, y - qy, z - qz)
-        self._excess = self._dist(pt) - self._d0
-        self._probs = _log_normalise(self._log_prior - self._beta * self._excess)
+        # a still step carries no evidence
+        d = self._evidence(t, pt) if self._rest_since is None else self._dist(pt)
+        self._excess = d - self._d0
         return self._probs
-
-    def _track_noise(self, dt: float, sx: float, sy: float, sz: float) -> None:
-        """Running estimate of the hand's noise from consecutive moving steps.
-
-        For a straight reach with Wiener noise of intensity sigma, two consecutive steps
-        differ by the difference of two noise increments: E|s_k - s_{k-1}|^2 =
-        3 sigma^2 (dt_k + dt_{k-1}). The ML beta scales as 1/sigma^2 (the spread of
-        |g - p_t| - |g - p_0| among equally good goals grows with sigma^2), so beta is
-        scaled by (noise_ref / sigma)^2, clamped to [1/400, 4]. The running mean is taken of
-        log(sample) (plus the chi-square(3) bias, 0.3689), so that one turn or stop moves it
-        only by a bounded amount; still steps are skipped (a resting hand carries no
-        information about its noise while moving).
-        """
-        prm = self.params
-        if math.sqrt(sx * sx + sy * sy + sz * sz) < prm.rest_speed * dt:
-            self._prev_step = None
-            return
-        prev = self._prev_step
-        self._prev_step = (dt, sx, sy, sz)
-        if prev is None:
-            return
-        pdt, px, py, pz = prev
-        sample = ((sx - px) ** 2 + (sy - py) ** 2 + (sz - pz) ** 2) / (3.0 * (dt + pdt))
-        self._noise_samples += 1        # the reference counts as one sample: 1/n gain first
-        gain = max(prm.noise_gain, 1.0 / (self._noise_samples + 1))
-        log_var = math.log(self._noise_var)
-        log_var += gain * (math.log(max(sample, 1e-12)) + _LOG_CHI2_3_BIAS - log_var)
-        self._noise_var = var = math.exp(log_var)
-        self._beta = prm.beta * min(max(prm.noise_ref ** 2 / var, 1.0 / 400.0), 4.0)
 
     def _motion_reset(self, t: float, x: float, y: float, z: float, t_prev: float,
                       qx: float, qy: float, qz: float) -> str | None:
@@ -290,6 +508,11 @@ class GoalInference:
             if self._rest_since is None:
                 self._rest_since, self._rest_restarted = t_prev, False
             if not self._rest_restarted and t - self._rest_since >= prm.rest_time_s - 1e-9:
+                if self._pending is not None:
+                    mean_score, goal = self._pending
+                    self._pending = None
+                    if np.linalg.norm(goal - (x, y, z)) <= prm.grasp_radius_m:
+                        self._learn(mean_score)
                 rest_since = self._rest_since
                 self._start_reach(t, np.array((x, y, z)), "rest")
                 self._rest_since, self._rest_restarted = rest_since, True
@@ -301,10 +524,11 @@ class GoalInference:
         reach = math.sqrt(dx * dx + dy * dy + dz * dz)
         if reach >= prm.min_reach_m and (dx * sx + dy * sy + dz * sz) < prm.turn_cos * reach * slen:
             # Turned around: the previous point is the turning point and the new p_0.
+            pt = np.array((x, y, z))
             self._start_reach(t_prev, np.array((qx, qy, qz)), "turn")
             self.points_in_reach = 2
             self.path_length = slen
-            self._recompute()
+            self._excess = self._evidence(t, pt) - self._d0
             return "turn"
         return None
 
@@ -324,15 +548,41 @@ class GoalInference:
     def most_likely(self) -> str | None:
         return self.goal_ids[int(np.argmax(self._probs))] if self.goal_ids else None
 
-    @property
-    def beta_effective(self) -> float:
-        """The beta in use: params.beta, scaled to the estimated hand noise if adapting."""
-        return self._beta
+    def _weights(self) -> np.ndarray:
+        """Each hypothesis's weight now: its weight in each motion-evidence mixture, mixed."""
+        return self._W @ self._v
+
+    def hypothesis_weights(self) -> list[tuple]:
+        """[(hypothesis, weight now)] in column order (MaxEnt hypotheses without goal changes,
+        with, then direction ones); P(goal) = sum of weight x P(goal | hypothesis)."""
+        w = self._weights()
+        return list(zip(self._hypotheses, w.tolist()))
+
+    def conditional_log_probs(self) -> np.ndarray:
+        """log P(goal | hypothesis), goals by row (goal_ids order), hypotheses by column (the
+        order of hypothesis_weights)."""
+        return self._cond.copy()
 
     @property
-    def noise_estimate(self) -> float:
-        """Estimated hand noise intensity, m/sqrt(s) (noise_ref until the hand has moved)."""
-        return math.sqrt(self._noise_var)
+    def beta_effective(self) -> float:
+        """The weighted geometric mean of beta over the MaxEnt hypotheses (1/m): how sharp
+        the tracker believes this hand's reaches are."""
+        if not self._n_ioc:
+            return 0.0
+        w = self._weights()[:self._n_ioc]
+        return float(np.exp((w @ np.log(self._betas)) / w.sum()))
+
+    @property
+    def model_confidence(self) -> float:
+        """Weight of the sharpest MaxEnt hypotheses (beta at least the paper's DEFAULT_BETA / 4,
+        no switching): near 1 when the hand moves as the paper's model says."""
+        sharp = (self._betas >= DEFAULT_BETA / 4) & (self._rates == 0.0)
+        return float(self._weights()[:self._n_ioc][sharp].sum())
+
+    @property
+    def excess(self) -> np.ndarray:
+        """d_t - d_0 per goal since the reach started (the paper's goal-dependent cost)."""
+        return self._excess.copy()
 
     def cost(self) -> np.ndarray:
         """The paper's C per goal: travelled length + |g - p_t| - |g - p_0| (metres)."""

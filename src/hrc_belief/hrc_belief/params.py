@@ -36,12 +36,12 @@ def usage() -> str:
 def inference_params(values: dict | None = None):
     """The estimator's InferenceParams from belief_tracker parameter values (default: the
     shipped ones), as the node builds them: the headless runner uses the same."""
-    from .goal_inference import InferenceParams
+    from .goal_inference import InferenceParams, parse_hypothesis
     v = load_defaults() if values is None else values
     return InferenceParams(
-        beta=float(v["beta"]), rest_speed=float(v["rest_speed"]),
+        hypotheses=tuple(parse_hypothesis(h) for h in v["hypotheses"]),
+        hypothesis_memory=float(v["hypothesis_memory"]), score_gain=float(v["score_gain"]),
+        direction_window_s=float(v["direction_window_s"]), rest_speed=float(v["rest_speed"]),
         rest_time_s=float(v["rest_time_s"]), turn_cos=float(v["turn_cos"]),
         min_reach_m=float(v["min_reach_m"]), grasp_radius_m=float(v["grasp_radius_m"]),
-        stale_timeout_s=float(v["stale_timeout_s"]), decay_tau_s=float(v["decay_tau_s"]),
-        adapt_to_noise=bool(v["adapt_to_noise"]), noise_ref=float(v["noise_ref"]),
-        noise_gain=float(v["noise_gain"]))
+        stale_timeout_s=float(v["stale_timeout_s"]), decay_tau_s=float(v["decay_tau_s"]))

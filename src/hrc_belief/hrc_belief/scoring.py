@@ -1,11 +1,13 @@
-"""Replaying episodes through an estimator and scoring beliefs (shared by calibration and evaluation).
+"""Replaying episodes through estimators and scoring beliefs (shared by calibration and evaluation).
 
-Every predictor is reduced to a feature matrix F (one row per scored step, one column per goal
-on the table) whose belief is softmax(k F): for the MaxEnt IOC tracker F = -(d_t - d_0) and
-k = beta; for the nearest-goal baseline F = -|g - p_t|; for the direction baseline F is the
-cosine between the hand's windowed velocity and g - p_t. A scale k is then fitted by maximum
-likelihood (the mean log-loss is convex in k), and metrics are computed from the probabilities.
-Only REACH steps are scored: during grasp and carry the hand's goal is not on the table.
+Trackers (GoalInference with given parameters) are replayed and their probabilities recorded
+as they are. The baselines are reduced to a feature matrix F (one row per scored step, one
+column per goal on the table) whose belief is softmax(k F): for the nearest-goal baseline
+F = -|g - p_t|; for the direction baseline F is the cosine between the hand's windowed
+velocity and g - p_t; and "ioc", the paper's fixed-beta belief, F = -(d_t - d_0) of the
+shipped tracker's reach (calibration fits its beta). A scale k is fitted by maximum likelihood
+(the mean log-loss is convex in k). Only REACH steps are scored: during grasp and carry the
+hand's goal is not on the table.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ class Scored:
 
     features: dict[str, list] = field(default_factory=lambda: {
         "ioc": [], "nearest": [], "direction": []})
+    probs: dict[str, list] = field(default_factory=dict)   # tracker name -> rows
     mask: list = field(default_factory=list)          # True where a goal column exists
     true_index: list = field(default_factory=list)
     reach: list = field(default_factory=list)         # reach number (global)
@@ -42,19 +45,26 @@ class Scored:
             return out
 
         feats = {k: pad(v, 0.0) for k, v in self.features.items()}
+        feats.update({f"probs:{k}": pad(v, 0.0) for k, v in self.probs.items()})
         mask = pad(self.mask, 0.0).astype(bool)
         return (feats, mask, np.array(self.true_index, dtype=int), np.array(self.reach, dtype=int),
                 np.array(self.t_in_reach), np.array(self.progress))
 
 
-def replay(episodes, params: InferenceParams, window_s: float = 0.3) -> Scored:
+def replay(episodes, params: InferenceParams, window_s: float = 0.3,
+           variants: dict[str, InferenceParams] | None = None) -> Scored:
     """Run the tracker over every step of every episode, record features at REACH steps.
 
-    window_s is the velocity window of the direction baseline.
+    The tracker's probabilities are recorded as "tracker" (arrays(): "probs:tracker"), and
+    those of every extra tracker in `variants` under its name. window_s is the velocity
+    window of the direction baseline.
     """
     out = Scored()
+    variants = dict(variants or {})
+    out.probs = {name: [] for name in ("tracker", *variants)}
     for ep in episodes:
         est = GoalInference(params)
+        others = {name: GoalInference(prm) for name, prm in variants.items()}
         pos = dict(zip(ep.goal_ids, ep.goals))
         current = None
         history: list = []                # (t, p) for the direction baseline's window
@@ -64,13 +74,18 @@ def replay(episodes, params: InferenceParams, window_s: float = 0.3) -> Scored:
             t, p, phase, goal = float(ep.t[k]), ep.hand[k], int(ep.phase[k]), ep.goal[k]
             if ep.remaining[k] != current:
                 current = ep.remaining[k]
-                est.set_goals(list(current), np.array([pos[g] for g in current]).reshape(-1, 3))
+                xyz = np.array([pos[g] for g in current]).reshape(-1, 3)
+                est.set_goals(list(current), xyz)
+                for o in others.values():
+                    o.set_goals(list(current), xyz)
             if phase == REACH and (prev_phase != REACH or goal != prev_goal):
                 out.n_reaches += 1
                 # the reach starts at the previous point (where the hand was when it set off)
                 reach_start_t = float(ep.t[k - 1]) if k else t
                 reach_start_p = ep.hand[k - 1] if k else p
             est.update(t, p)
+            for o in others.values():
+                o.update(t, p)
             history.append((t, p))
             while len(history) > 2 and t - history[1][0] >= window_s:
                 history.pop(0)
@@ -83,8 +98,10 @@ def replay(episodes, params: InferenceParams, window_s: float = 0.3) -> Scored:
             to_goal = g - p
             denom = np.linalg.norm(v) * np.maximum(np.linalg.norm(to_goal, axis=1), 1e-9)
             cos = (to_goal @ v) / denom if np.linalg.norm(v) > 1e-9 else np.zeros(len(g))
-            # k = beta at the reference noise; the tracker's own noise scaling is in F
-            out.features["ioc"].append(-est._excess * (est.beta_effective / est.params.beta))
+            out.features["ioc"].append(-est.excess)
+            out.probs["tracker"].append(est.probabilities)
+            for name, o in others.items():
+                out.probs[name].append(o.probabilities)
             out.features["nearest"].append(-dist)
             out.features["direction"].append(cos)
             out.mask.append(np.ones(len(g), dtype=bool))
@@ -119,9 +136,44 @@ def fit_scale(F: np.ndarray, mask: np.ndarray, true: np.ndarray, upper: float = 
     return float(res.x)
 
 
+def calibration(P: np.ndarray, true: np.ndarray, bins: int = 10) -> dict:
+    """Expected calibration error of the most likely goal, and its reliability diagram.
+
+    Steps are binned by the top probability (confidence; equal-width bins on [0, 1]); ECE is
+    the step-weighted mean over bins of |accuracy - mean confidence|, where a step is right
+    when the most likely goal (first one on a tie) is the true one.
+    """
+    if len(true) == 0:
+        return {"ece": math.nan, "reliability": []}
+    top = P.argmax(axis=1)
+    conf = P[np.arange(len(true)), top]
+    right = top == true
+    which = np.minimum((conf * bins).astype(int), bins - 1)
+    rows, ece = [], 0.0
+    for b in range(bins):
+        sel = which == b
+        n = int(sel.sum())
+        if n == 0:
+            continue
+        acc, c = float(right[sel].mean()), float(conf[sel].mean())
+        ece += n / len(true) * abs(acc - c)
+        rows.append({"lo": b / bins, "hi": (b + 1) / bins, "steps": n, "confidence": c,
+                     "accuracy": acc})
+    return {"ece": float(ece), "reliability": rows}
+
+
+def decile_accuracy(correct: np.ndarray, progress: np.ndarray) -> list:
+    """Accuracy in tenths of the reach's progress (fraction of the distance to the true goal
+    covered, clipped to [0, 1]); NaN where a tenth has no step."""
+    tenth = np.clip((np.clip(progress, 0.0, 1.0) * 10).astype(int), 0, 9)
+    return [float(correct[tenth == d].mean()) if np.any(tenth == d) else math.nan
+            for d in range(10)]
+
+
 def metrics(P: np.ndarray, true: np.ndarray, reach: np.ndarray, t_in: np.ndarray,
             progress: np.ndarray, n_reaches: int) -> dict:
-    """Accuracy over time, at half path, settle time and log-loss of one predictor's beliefs.
+    """Accuracy over time, at half path and per tenth of the path, settle time, log-loss and
+    calibration of one predictor's beliefs.
 
     A step counts as correct only when the true goal is strictly the most likely (ties, as
     under a uniform prior, are not). A reach settles at the first step after which it is
@@ -153,4 +205,6 @@ def metrics(P: np.ndarray, true: np.ndarray, reach: np.ndarray, t_in: np.ndarray
         "log_loss": float(np.mean(-np.log(np.maximum(p_true, eps)))) if p_true.size else math.nan,
         "reaches": len(half_ok),
         "steps": int(correct.size),
+        "decile_accuracy": decile_accuracy(correct, progress),
+        **calibration(P, true),
     }

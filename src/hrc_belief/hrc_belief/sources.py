@@ -38,21 +38,20 @@ def load_layout(name: str) -> Layout:
 
 def hrc_sim_episode(scenario: str, seed: int, dt: float, noise: float | None = None,
                     human_index: int = 0, max_steps: int = 20000,
-                    robot_period_s: float = 0.0) -> Episode:
+                    robot_period_s: float = 0.0, human: str = "nominal") -> Episode:
     """One episode of hrc_sim's human core, with the world's rule that a can within D_g of
     the hand leaves the table. One hand (the scenario's human `human_index`).
 
     robot_period_s > 0 stands in for the robot: every that many seconds a random remaining
     can (not one within D_g of the hand) leaves the table, so the hand sometimes loses its
-    target and retargets, as in the closed loop.
+    target and retargets, as in the closed loop. `human` is one of hrc_sim's presets
+    (nominal, erratic, fast, curved); `noise` overrides the preset's.
     """
-    from dataclasses import replace
-
     from hrc_prm.scenario import can_grasp_point, load_scenario
-    from hrc_sim.human import HumanParams, humans_for_scenario
+    from hrc_sim.human import humans_for_scenario, preset_params
 
     sc = load_scenario(scenario)
-    params = None if noise is None else replace(HumanParams(), noise=float(noise))
+    params = preset_params(human, **({} if noise is None else {"noise": float(noise)}))
     crowd = humans_for_scenario(sc, params=params, seed=seed,
                                 human_ids=[sc.humans[human_index].id])
     hand = crowd.models[0]
@@ -86,21 +85,26 @@ def hrc_sim_episode(scenario: str, seed: int, dt: float, noise: float | None = N
 
 def make_episodes(scenario: str, reaches: int, seed: int, source: str = "auto",
                   dt: float = 0.1, noise: float = 0.01,
-                  robot_period_s: float = 0.0) -> tuple[list[Episode], str]:
+                  robot_period_s: float = 0.0,
+                  human: str = "nominal") -> tuple[list[Episode], str]:
     """Seeded episodes (episode i has seed `seed + i`) until at least `reaches` reaches.
 
     source: "hrc_sim" (the real human core), "model" (reach_model), "auto" (hrc_sim if
-    importable). Returns the episodes and the source used.
+    importable). `human`: hrc_sim's preset (the model source has only "nominal").
+    Returns the episodes and the source used.
     """
     if source == "auto":
         source = "hrc_sim" if real_core_available() else "model"
     if robot_period_s > 0 and source != "hrc_sim":
         raise ValueError("robot_period_s needs the hrc_sim source (the model does not retarget)")
+    if human != "nominal" and source != "hrc_sim":
+        raise ValueError(f"human preset {human!r} needs the hrc_sim source")
     episodes, count, i = [], 0, 0
     layout = None if source == "hrc_sim" else load_layout(scenario)
     while count < reaches:
         if source == "hrc_sim":
-            ep = hrc_sim_episode(scenario, seed + i, dt, noise, robot_period_s=robot_period_s)
+            ep = hrc_sim_episode(scenario, seed + i, dt, noise, robot_period_s=robot_period_s,
+                                 human=human)
         elif source == "model":
             ep = simulate_episode(layout.goal_ids, layout.goals, layout.starts[0],
                                   layout.dropoffs[0], HandModel(dt=dt, noise=noise),

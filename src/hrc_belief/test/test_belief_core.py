@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from hrc_belief.goal_inference import DEFAULT_BETA, GoalInference, HumanBeliefs, InferenceParams
+from hrc_belief.goal_inference import DEFAULT_HYPOTHESES, GoalInference, HumanBeliefs, \
+    InferenceParams, fixed_beta_params, format_hypothesis, parse_hypothesis
 
 TWO = (["a", "b"], np.array([[0.5, -0.3, 0.8], [0.5, 0.3, 0.8]]))
 
@@ -16,7 +17,7 @@ def line(p, q, n):
 
 
 def test_straight_at_one_of_two_goals_rises_monotonically_toward_one():
-    est = GoalInference(InferenceParams(beta=50.0, adapt_to_noise=False), *TWO)
+    est = GoalInference(fixed_beta_params(beta=50.0), *TWO)
     start = np.array([1.2, 0.0, 0.9])
     probs = []
     for k, p in enumerate(line(start, TWO[1][1], 14)[:-1]):
@@ -38,7 +39,7 @@ def test_equidistant_hand_keeps_two_goals_equal():
 def test_removing_a_goal_renormalises_over_the_rest():
     ids = ["a", "b", "c"]
     goals = np.array([[0.5, -0.3, 0.8], [0.5, 0.0, 0.8], [0.5, 0.3, 0.8]])
-    est = GoalInference(InferenceParams(beta=20.0), ids, goals)
+    est = GoalInference(fixed_beta_params(beta=20.0), ids, goals)
     for k, p in enumerate(line([1.2, 0.1, 0.9], [0.9, 0.2, 0.85], 5)):
         est.update(0.1 * k, p)
     before = est.belief()
@@ -52,7 +53,7 @@ def test_removing_a_goal_renormalises_over_the_rest():
 
 
 def test_removing_the_likely_target_restarts_the_reach():
-    est = GoalInference(InferenceParams(beta=20.0), *TWO)
+    est = GoalInference(fixed_beta_params(beta=20.0), *TWO)
     for k, p in enumerate(line([1.2, 0.0, 0.9], [0.9, 0.15, 0.85], 5)):
         est.update(0.1 * k, p)
     assert est.most_likely() == "b"
@@ -93,7 +94,7 @@ def test_new_reach_after_a_drop_off_does_not_inherit_the_old_belief():
 
 
 def test_turning_around_resets_p0_at_the_turning_point():
-    est = GoalInference(InferenceParams(), *TWO)
+    est = GoalInference(InferenceParams(turn_cos=0.0), *TWO)
     t = 0.0
     out = line([1.2, 0.0, 0.9], [0.8, -0.2, 0.85], 8)
     for p in out:
@@ -119,18 +120,20 @@ def test_long_trajectories_and_far_goals_stay_finite():
     rng = np.random.default_rng(3)
     ids = [f"g{i}" for i in range(24)]
     goals = np.vstack([rng.uniform(-1, 1, (23, 3)), [[1e5, 0.0, 0.0]]])   # one goal 100 km away
-    est = GoalInference(InferenceParams(beta=1e5, rest_speed=0.0, turn_cos=-1.0),
+    est = GoalInference(fixed_beta_params(InferenceParams(rest_speed=0.0), beta=1e5),
                         ids, goals)             # no resets: one 20 000-point reach
+    mixture = GoalInference(InferenceParams(rest_speed=0.0), ids, goals)
     p = np.zeros(3)
     for k in range(20000):                      # 20 000 points, ~1 km of back-and-forth motion
         p = p + rng.normal(0, 0.05, 3)
         pr = est.update(0.01 * k, p)
         assert np.all(np.isfinite(pr))
-    assert pr.sum() == pytest.approx(1.0)
+        assert np.all(np.isfinite(mixture.update(0.01 * k, p)))
+    assert pr.sum() == pytest.approx(1.0) and mixture.probabilities.sum() == pytest.approx(1.0)
     assert est.path_length > 1000
     assert np.all(np.isfinite(est.cost()))
     # a hand running straight at the far goal for 1 km
-    est2 = GoalInference(InferenceParams(beta=1e4), ids, goals)
+    est2 = GoalInference(fixed_beta_params(beta=1e4), ids, goals)
     for k, p in enumerate(line([0, 0, 0], [1000.0, 0, 0], 2000)):
         pr = est2.update(0.1 * k, p)
     assert np.all(np.isfinite(pr)) and est2.most_likely() == "g23"
@@ -158,7 +161,8 @@ def test_goal_set_growing_and_shrinking():
 
 
 def test_stale_belief_decays_toward_the_prior():
-    est = GoalInference(InferenceParams(stale_timeout_s=0.5, decay_tau_s=1.0), *TWO)
+    est = GoalInference(fixed_beta_params(InferenceParams(stale_timeout_s=0.5, decay_tau_s=1.0)),
+                        *TWO)
     for k, p in enumerate(line([1.2, 0.0, 0.9], [0.7, 0.25, 0.85], 8)):
         est.update(0.1 * k, p)
     fresh = est.probabilities[1]
@@ -183,8 +187,12 @@ def test_bad_input_raises_and_leaves_state():
     with pytest.raises(ValueError):
         est.set_goals(["a"], [[1e300, 0.0, 0.0]])
     assert est.points_in_reach == 1 and est.t_last == 1.0 and est.goal_ids == ["a", "b"]
+    for bad in ((("ioc", -1.0, 0.0, 1.0),), (("ioc", 50.0, -0.1, 1.0),), (("ioc", 50.0, 0.0, 0.0),),
+                (("direction", 3.0),), (("cubic", 1.0, 1.0),), ()):
+        with pytest.raises(ValueError):
+            InferenceParams(hypotheses=bad)
     with pytest.raises(ValueError):
-        InferenceParams(beta=-1.0)
+        InferenceParams(motion_evidence=(1.5,))
 
 
 def test_paper_cost_includes_the_travelled_length():
@@ -198,7 +206,7 @@ def test_paper_cost_includes_the_travelled_length():
 
 
 def test_humans_are_independent():
-    hb = HumanBeliefs(["left", "right"], InferenceParams(beta=30.0))
+    hb = HumanBeliefs(["left", "right"], fixed_beta_params(beta=30.0))
     hb.set_goals(*TWO)
     for k in range(6):
         hb.update("left", 0.1 * k, [1.2 - 0.1 * k, -0.05 * k, 0.9])
@@ -207,27 +215,108 @@ def test_humans_are_independent():
 
 
 def test_shipped_default_matches_the_node_config():
-    from hrc_belief.params import load_defaults
+    from hrc_belief.params import inference_params, load_defaults
     d = load_defaults()
     p = InferenceParams()
-    assert d["beta"] == DEFAULT_BETA == p.beta
-    for name in ("rest_speed", "rest_time_s", "turn_cos", "min_reach_m", "grasp_radius_m",
-                 "stale_timeout_s", "decay_tau_s", "adapt_to_noise", "noise_ref", "noise_gain"):
+    assert [format_hypothesis(h) for h in DEFAULT_HYPOTHESES] == d["hypotheses"]
+    assert inference_params() == p
+    for name in ("hypothesis_memory", "score_gain", "direction_window_s", "rest_speed",
+                 "rest_time_s", "turn_cos", "min_reach_m", "grasp_radius_m", "stale_timeout_s",
+                 "decay_tau_s"):
         assert d[name] == getattr(p, name), name
 
 
-@pytest.mark.parametrize("sigma", [0.01, 0.05])
-def test_noise_estimate_tracks_the_hand_and_scales_beta(sigma):
+def test_hypotheses_have_a_string_form_and_bad_ones_are_refused():
+    assert parse_hypothesis("ioc 4900 0.5 0.2") == ("ioc", 4900.0, 0.5, 0.2)
+    assert parse_hypothesis("direction 10 0.1") == ("direction", 10.0, 0.1)
+    assert format_hypothesis(("ioc", 4900.0, 0.5, 0.2)) == "ioc 4900 0.5 0.2"
+    for bad in ("ioc 4900 0.5", "direction x 0.1", "spline 1 2", ""):
+        with pytest.raises(ValueError):
+            parse_hypothesis(bad)
+    assert InferenceParams(hypotheses=("ioc 50 0 1",)).hypotheses == (("ioc", 50.0, 0.0, 1.0),)
+
+
+def test_belief_is_the_weighted_mixture_of_the_hypotheses():
+    est = GoalInference(InferenceParams(), *TWO)
+    for k, p in enumerate(line([1.2, 0.0, 0.9], TWO[1][1], 14)[:7]):     # straight at b
+        est.update(0.1 * k, p)
+    cond = np.exp(est.conditional_log_probs())
+    assert cond.sum(axis=0) == pytest.approx(np.ones(cond.shape[1]))
+    w = np.array([x for _, x in est.hypothesis_weights()])
+    assert w.sum() == pytest.approx(1.0)
+    assert est.probabilities == pytest.approx(cond @ w)
+    # a clean straight reach: the sharp hypotheses gain weight within the reach
+    fresh = GoalInference(InferenceParams(), *TWO)
+    fresh.update(0.0, [1.2, 0.0, 0.9])
+    assert est.model_confidence > fresh.model_confidence
+
+
+def _episode_tracker(params, noise, seed=2, episodes=1):
     from hrc_belief.reach_model import HandModel, builtin_layout, simulate_episode
     lay = builtin_layout("default")
-    ep = simulate_episode(lay.goal_ids, lay.goals, lay.starts[0], lay.dropoffs[0],
-                          HandModel(noise=sigma), rng=2)
-    est = GoalInference(InferenceParams(), lay.goal_ids, lay.goals)
-    fixed = GoalInference(InferenceParams(adapt_to_noise=False), lay.goal_ids, lay.goals)
-    for t, p in zip(ep.t, ep.hand):
+    est = None
+    for i in range(episodes):
+        ep = simulate_episode(lay.goal_ids, lay.goals, lay.starts[0], lay.dropoffs[0],
+                              HandModel(noise=noise), rng=seed + i)
+        learned = None if est is None else est.learned_state()
+        est = GoalInference(params, lay.goal_ids, lay.goals, learned=learned)
+        current = None
+        for t, p, rem in zip(ep.t, ep.hand, ep.remaining):
+            if rem != current:
+                current = rem
+                est.set_goals(list(rem), np.array([lay.goals[lay.goal_ids.index(g)]
+                                                   for g in rem]).reshape(-1, 3))
+            est.update(t, p)
+    return est
+
+
+def test_grasped_reaches_teach_it_how_sharp_this_hand_is():
+    clean = _episode_tracker(InferenceParams(), 0.002)
+    noisy = _episode_tracker(InferenceParams(), 0.1)
+    assert clean.beta_effective > 5 * noisy.beta_effective
+    assert clean.model_confidence > noisy.model_confidence
+    frozen = _episode_tracker(InferenceParams(score_gain=0.0), 0.1)
+    assert frozen.beta_effective == pytest.approx(GoalInference(InferenceParams()).beta_effective)
+
+
+def test_a_removal_the_hand_passes_by_teaches_nothing():
+    ids = ["a", "b", "c"]
+    goals = np.array([[0.45, -0.3, 0.84], [0.45, 0.3, 0.84], [0.7, 0.3, 0.84]])
+    est = GoalInference(InferenceParams(), ids, goals)
+    t = 0.0
+    for p in line([1.2, 0.3, 0.9], goals[2] + [0.05, 0.0, 0.0], 10):   # toward c, past b's row
         est.update(t, p)
-        fixed.update(t, p)
-    assert est.noise_estimate == pytest.approx(sigma, rel=0.35)
-    assert est.beta_effective == pytest.approx(
-        DEFAULT_BETA * min((0.01 / est.noise_estimate) ** 2, 4.0))
-    assert fixed.beta_effective == DEFAULT_BETA and fixed.noise_estimate == 0.01
+        t += 0.1
+    before = est.learned_state()
+    est.set_goals(["a", "b"], goals[:2])         # c leaves as the hand passes within reach
+    assert est.last_reset_reason == "grasp"
+    for p in line(goals[2] + [0.05, 0.0, 0.0], [1.2, -0.3, 0.9], 10)[1:]:   # and moves on
+        est.update(t, p)
+        t += 0.1
+    assert all(np.array_equal(x, y) for x, y in zip(est.learned_state(), before))
+    est2 = GoalInference(InferenceParams(), ids, goals)
+    t = 0.0
+    for p in line([1.2, 0.3, 0.9], goals[2], 10):
+        est2.update(t, p)
+        t += 0.1
+    est2.set_goals(["a", "b"], goals[:2])        # a real grasp: the hand lingers at c
+    for _ in range(3):
+        est2.update(t, goals[2])
+        t += 0.1
+    assert not all(np.array_equal(x, y) for x, y in zip(est2.learned_state(), before))
+
+
+def test_a_goal_switch_mid_reach_is_followed_faster_than_with_one_beta():
+    ids = ["a", "b", "c"]
+    goals = np.array([[0.45, -0.35, 0.84], [0.45, 0.0, 0.84], [0.45, 0.35, 0.84]])
+    start = np.array([1.2, 0.0, 0.9])
+    first = line(start, start + 0.6 * (goals[0] - start), 8)             # toward a
+    second = line(first[-1], goals[2], 12)[1:4]                          # then toward c
+    shipped, fixed = GoalInference(InferenceParams(), ids, goals), \
+        GoalInference(fixed_beta_params(), ids, goals)
+    for k, p in enumerate(first + second):
+        shipped.update(0.1 * k, p)
+        fixed.update(0.1 * k, p)
+    # one beta, the whole reach as evidence: the net motion points between a and c, at b
+    assert fixed.most_likely() != "c" and fixed.belief()["c"] < 0.01
+    assert shipped.most_likely() == "c" and shipped.belief()["c"] > 0.5

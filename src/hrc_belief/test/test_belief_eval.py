@@ -110,6 +110,42 @@ def test_a_robot_taking_cans_makes_the_hand_retarget_and_the_tracker_follows():
                     if ep.phase[k] == REACH == ep.phase[k - 1] and ep.goal[k] != ep.goal[k - 1])
     assert retargets > 0
     res = evaluate("default", 150, 5, "hrc_sim", robot_period_s=1.5)["methods"]
-    assert res["ioc"]["log_loss"] < res["direction"]["log_loss"] < res["nearest"]["log_loss"]
+    assert res["tracker"]["log_loss"] < res["direction"]["log_loss"] < res["nearest"]["log_loss"]
     with pytest.raises(ValueError):
         make_episodes("default", 10, 0, "model", robot_period_s=1.5)
+
+
+def test_evaluation_over_presets_gives_calibration_deciles_and_a_reliability_plot(tmp_path, capsys):
+    from hrc_belief.evaluate_belief import main
+    from hrc_belief.sources import real_core_available
+    if not real_core_available():
+        pytest.skip("the human presets are hrc_sim's")
+    out = tmp_path / "belief.json"
+    assert main(["--scenario", "default", "--human", "nominal,curved", "--noise", "0.05",
+                 "--reaches", "40", "--seed", "3", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert [e["human"] for e in data["evaluations"]] == ["nominal", "curved"]
+    for ev in data["evaluations"]:
+        assert set(ev["methods"]) == {"tracker", "fixed_beta", "nearest", "direction"}
+        for m in ev["methods"].values():
+            assert 0.0 <= m["ece"] <= 1.0 and len(m["decile_accuracy"]) == 10
+            assert sum(r["steps"] for r in m["reliability"]) == m["steps"]
+        # a hand 5x noisier than the calibrated one: one beta is overconfident, the
+        # tracker is not
+        tr, fixed = ev["methods"]["tracker"], ev["methods"]["fixed_beta"]
+        assert tr["log_loss"] < fixed["log_loss"] and tr["ece"] < fixed["ece"]
+    assert (tmp_path / "belief.png").stat().st_size > 1000
+    with pytest.raises(SystemExit):
+        main(["--human", "sideways", "--reaches", "5"])
+
+
+def test_calibration_fits_a_population_prior_over_hypotheses(capsys):
+    from hrc_belief.calibrate import calibrate, fit_mixture
+    P = np.array([[0.9, 0.1], [0.8, 0.3], [0.2, 0.6]])
+    w, loss = fit_mixture([P])
+    grid = [(-np.log(P @ np.array([a, 1 - a]))).mean() for a in np.linspace(0, 1, 101)]
+    assert loss == pytest.approx(min(grid), abs=1e-3) and w.sum() == pytest.approx(1.0)
+    res = calibrate(["default"], ["nominal", "curved"], [0.05], reaches=15, seed=1000)
+    assert 1 <= len(res["hypotheses"]) <= res["candidates"]
+    assert sum(h[-1] for h in res["hypotheses"]) == pytest.approx(1.0, abs=0.01)
+    assert InferenceParams(hypotheses=tuple(res["hypotheses"])).hypotheses

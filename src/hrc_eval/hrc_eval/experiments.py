@@ -24,22 +24,13 @@ from hrc_common.provenance import provenance
 from hrc_eval.paired import format_paired, paired_differences
 from hrc_planner.config import PARAMS as PLANNER_PARAMS
 from hrc_planner.pomdp.decision_rules import DecisionRules
+from hrc_sim.human import HUMAN_PRESETS
 
 # DESPOT's decision rules: the runner's --[no-]<rule> flags, described by the planner's spec
 DECISION_RULES = {f.name: PLANNER_PARAMS[f.name].description for f in fields(DecisionRules)}
 
-# Hostile humans, each a preset of human node parameters (config/human.yaml); explicit
-# options win.
-HUMANS = {
-    "nominal": {},
-    # goal switches mid-reach: each reach (also a switched one) switches with p = 0.5
-    "erratic": {"erratic_switch_prob": 0.5},
-    # 2 m/s hands; the planner keeps its nominal 0.5 m/s model of them
-    "fast": {"speed": 2.0},
-    # not the planner's model: curved minimum-jerk reaches (peak 1.875 x the mean speed)
-    # that hesitate and double back in 30 % of the reaches
-    "curved": {"motion": "minjerk", "curvature": 0.3, "hesitate_prob": 0.3},
-}
+# Hostile humans: hrc_sim's presets of human node parameters; explicit options win.
+HUMANS = HUMAN_PRESETS
 
 
 def episode_seeds(root_seed: int, episodes: int) -> list[int]:

@@ -71,6 +71,27 @@ class HumanParams:
         return self
 
 
+# How people move, as HumanParams overrides (also the human node's parameters, config/human.yaml).
+# The planner's model and the belief's calibration assume "nominal".
+HUMAN_PRESETS: dict[str, dict] = {
+    "nominal": {},
+    # goal switches mid-reach: each reach (also a switched one) switches with p = 0.5
+    "erratic": {"erratic_switch_prob": 0.5},
+    # 2 m/s hands; the planner keeps its nominal 0.5 m/s model of them
+    "fast": {"speed": 2.0},
+    # curved minimum-jerk reaches (peak 1.875 x the mean speed) that hesitate and double back
+    # in 30 % of the reaches
+    "curved": {"motion": "minjerk", "curvature": 0.3, "hesitate_prob": 0.3},
+}
+
+
+def preset_params(name: str, base: HumanParams | None = None, **overrides) -> HumanParams:
+    """HumanParams of preset `name` on top of `base` (default HumanParams()); overrides win."""
+    if name not in HUMAN_PRESETS:
+        raise ValueError(f"unknown human preset {name!r} (one of {', '.join(HUMAN_PRESETS)})")
+    return replace(base or HumanParams(), **HUMAN_PRESETS[name], **overrides).validated()
+
+
 def derive_seed(seed: int, index: int) -> int:
     """Independent, reproducible seed for hand `index` of an episode seeded with `seed`."""
     return int(np.random.SeedSequence([int(seed), 0x48616E64, int(index)]).generate_state(1)[0])
