@@ -126,19 +126,27 @@ def motion_table(doc: dict) -> list[str]:
 
 
 def belief_table(doc: dict) -> list[str]:
-    """evaluate_belief's accuracy, settle time and log-loss per scenario and method."""
-    head = ("scenario", "method", "half path", "time acc.", "settle [s]", "log-loss")
+    """evaluate_belief: log-loss, calibration error and half-path accuracy per scenario, human
+    preset and hand noise, for the tracker, its fixed-beta variant and the two baselines."""
+    head = ("scenario", "human", "noise", "tracker log-loss", "ECE", "half path",
+            "fixed beta log-loss", "ECE", "nearest", "direction")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    names = {"ioc": "**MaxEnt IOC**", "nearest": "nearest", "direction": "direction"}
     for ev in doc["evaluations"]:
-        for k, (name, m) in enumerate(ev["methods"].items()):
-            lines.append("| " + " | ".join([
-                f"{ev['scenario']} ({ev['goals']} cans)" if k == 0 else "", names.get(name, name),
-                f"{m['half_path_accuracy']:.3f}", f"{m['time_accuracy']:.3f}",
-                f"{m['settle_time_s']:.3f}", f"{m['log_loss']:.3f}"]) + " |")
+        ms = ev["methods"]
+        tr, fb = ms["tracker"], ms["fixed_beta"]
+        best = min(ms["nearest"]["log_loss"], ms["direction"]["log_loss"])
+        ll = f"{tr['log_loss']:.3f}"
+        lines.append("| " + " | ".join([
+            f"{ev['scenario']} ({ev['goals']})", ev.get("human", "nominal"), f"{ev['noise']:g}",
+            f"**{ll}**" if tr["log_loss"] < best else ll, f"{tr['ece']:.3f}",
+            f"{tr['half_path_accuracy']:.3f}", f"{fb['log_loss']:.3f}", f"{fb['ece']:.3f}",
+            f"{ms['nearest']['log_loss']:.3f}", f"{ms['direction']['log_loss']:.3f}"]) + " |")
     t = [ev["timing"] for ev in doc["evaluations"]]
-    lines += ["", "Update with 24 goals: median " + ", ".join(f"{x['p50_us']:.1f}" for x in t) +
-              " us, p99 " + ", ".join(f"{x['p99_us']:.1f}" for x in t) + " us (one run per scenario)."]
+    p50 = sorted(x["p50_us"] for x in t)
+    lines += ["", f"Bold: below both baselines (whose sharpness is fitted on the evaluation data "
+                  f"itself). ECE: expected calibration error of the most likely goal. Update with "
+                  f"24 goals: median {p50[len(p50) // 2]:.1f} us (medians of {len(t)} runs: "
+                  f"{p50[0]:.1f} to {p50[-1]:.1f} us)."]
     return lines
 
 

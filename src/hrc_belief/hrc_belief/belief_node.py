@@ -21,7 +21,7 @@ from hrc_common.params import declare
 from hrc_common.qos import reliable, sensor_data
 from hrc_common.ready import ReadyAnnouncer
 
-from .goal_inference import GoalInference
+from .goal_inference import GoalInference, warm_up
 from .hand_filter import HandFilter, workspace_box
 from .inputs import ABS_LIMIT_M, MAX_HUMANS, Rejections, check_scene_objects, human_id_reason, table_ok
 from .params import SPEC, inference_params, load_defaults, usage
@@ -76,10 +76,11 @@ class BeliefTrackerNode(Node):
                 self._add_human(h)
         self.create_timer(1.0 / max(float(g("stale_rate_hz")), 1e-3), self.on_stale_timer)
         self.create_timer(max(float(g("diagnostics_period_s")), 0.05), self.publish_diagnostics)
+        warm = warm_up(self.core_params)
         self.get_logger().info(
             f"belief_tracker: humans {'from /scene' if self.follow_scene else self.human_ids}"
-            f", beta {self.core_params.beta:g} 1/m, "
-            f"stale after {self.core_params.stale_timeout_s:g} s")
+            f", {len(self.core_params.hypotheses)} hypotheses, "
+            f"stale after {self.core_params.stale_timeout_s:g} s (kernel ready in {warm:.2f} s)")
 
     def _add_human(self, h: str) -> None:
         """Estimator, input filter, topics for one human (at start, or from /scene)."""

@@ -1,13 +1,17 @@
-"""`evaluate_belief`: how well the tracker names the can a simulated hand reaches for.
+"""`evaluate_belief`: how well the tracker names the can a simulated hand reaches for, and how
+well calibrated it is, over the ways people move.
 
-Headless and seeded. Episodes come from hrc_sim's human core on hrc_prm's scenario when both
-are importable (else from hrc_belief.reach_model, the same motion model; the output says
-which). The tracker runs with its shipped defaults (beta was fitted on other seeds by
-calibrate_belief). The two baselines get their sharpness fitted by maximum likelihood on the
-evaluation data itself, the most favourable setting for them:
+Headless and seeded. Episodes come from hrc_sim's human core on hrc_prm's scenario with one of
+its presets (nominal, curved, erratic, fast) when both packages are importable (else from
+hrc_belief.reach_model, the nominal model only; the output says which); every episode starts
+a fresh tracker. Methods: the tracker with its shipped defaults (its hypotheses' prior was
+fitted on other seeds by calibrate_belief), its fixed-beta variant, and two baselines whose
+sharpness is fitted by maximum likelihood on the evaluation data itself, the most favourable
+setting for them:
   nearest   - P proportional to exp(-k |g - p_t|)
   direction - P proportional to exp(k cos(v, g - p_t)), v the hand's velocity over 0.3 s.
-Prints a table and, as its last line, one JSON object.
+Prints a table per evaluation and, after each, one JSON line; --json writes everything and a
+reliability plot.
 """
 from __future__ import annotations
 
@@ -82,17 +86,18 @@ def evaluate(scenario: str, reaches: int, seed: int, source: str = "auto", dt: f
     return out
 
 
-def _evaluate_and_print(a, scenario: str, human: str, params: InferenceParams) -> dict:
+def _evaluate_and_print(a, scenario: str, human: str, noise: float,
+                        params: InferenceParams) -> dict:
     """One evaluation: printed as a table and a JSON summary line, and returned."""
     t0 = time.perf_counter()
-    res = evaluate(scenario, a.reaches, a.seed, a.source, a.dt, a.noise, params,
+    res = evaluate(scenario, a.reaches, a.seed, a.source, a.dt, noise, params,
                    a.robot_period, human)
     res["timing"] = time_updates(24, params=params)
     res["seconds"] = time.perf_counter() - t0
     ms = res["methods"]
     robot = f", a can taken every {a.robot_period:g} s" if a.robot_period > 0 else ""
     tr = ms["tracker"]
-    print(f"scenario {res['scenario']} ({res['goals']} cans), human {human}, noise {a.noise:g}, "
+    print(f"scenario {res['scenario']} ({res['goals']} cans), human {human}, noise {noise:g}, "
           f"source {res['source']}, {tr['reaches']} reaches, {tr['steps']} scored steps, "
           f"seed {a.seed}{robot}")
     print(f"{'method':10} {'scale':>8} {'half_path':>9} {'time_acc':>8} {'settle_s':>8} "
@@ -106,7 +111,7 @@ def _evaluate_and_print(a, scenario: str, human: str, params: InferenceParams) -
     print(f"update with {tm['goals']} goals: mean {tm['mean_us']:.1f} us, p50 {tm['p50_us']:.1f} "
           f"us, p99 {tm['p99_us']:.1f} us ({tm['updates']} updates)")
     summary = {
-        "scenario": res["scenario"], "human": human, "noise": a.noise, "source": res["source"],
+        "scenario": res["scenario"], "human": human, "noise": noise, "source": res["source"],
         "reaches": tr["reaches"], "seed": a.seed,
         "half_path_accuracy": tr["half_path_accuracy"], "time_accuracy": tr["time_accuracy"],
         "settle_time_s": tr["settle_time_s"], "settled_fraction": tr["settled_fraction"],
@@ -162,8 +167,9 @@ def main(argv=None) -> int:
     ap.add_argument("--source", default="auto", choices=("auto", "hrc_sim", "model"),
                     help="episode source: hrc_sim's human core, reach_model, or auto")
     ap.add_argument("--dt", type=float, default=0.1, help="hand point period, s (default 0.1)")
-    ap.add_argument("--noise", type=float, default=0.01,
-                    help="hand noise, m/sqrt(s) (default 0.01, hrc_sim's default)")
+    ap.add_argument("--noise", default="0.01",
+                    help="hand noise, m/sqrt(s), or several comma-separated (default 0.01, "
+                         "hrc_sim's default)")
     ap.add_argument("--beta", type=float, default=None,
                     help="evaluate the fixed-beta tracker with this beta as the tracker")
     ap.add_argument("--fixed-beta", action="store_true",
@@ -185,9 +191,16 @@ def main(argv=None) -> int:
     if a.fixed_beta or a.beta is not None:
         params = fixed_beta_params(params, a.beta if a.beta is not None else DEFAULT_BETA)
     evaluations = []
+    try:
+        noises = [float(x) for x in a.noise.split(",") if x.strip()]
+    except ValueError:
+        ap.error(f"--noise: expected numbers, got {a.noise!r}")
+    if not noises or not all(math.isfinite(x) and x >= 0 for x in noises):
+        ap.error(f"--noise: expected finite numbers >= 0, got {a.noise!r}")
     for scenario in [x.strip() for x in a.scenario.split(",") if x.strip()]:
         for human in humans:
-            evaluations.append(_evaluate_and_print(a, scenario, human, params))
+            for noise in noises:
+                evaluations.append(_evaluate_and_print(a, scenario, human, noise, params))
     if a.json:
         from hrc_common.provenance import provenance
         with open(a.json, "w") as f:

@@ -607,6 +607,17 @@ class GoalInference:
         return w * self._probs + (1.0 - w) * prior, True
 
 
+def warm_up(params: InferenceParams | None = None) -> float:
+    """Compile (or load from its cache) the step kernel before the first hand point needs it;
+    returns the seconds it took."""
+    import time
+    t0 = time.perf_counter()
+    est = GoalInference(params, ["a", "b"], [[0.5, -0.3, 0.8], [0.5, 0.3, 0.8]])
+    for k in range(4):
+        est.update(0.1 * k, (1.2 - 0.05 * k, 0.01 * k, 0.9))
+    return time.perf_counter() - t0
+
+
 class HumanBeliefs:
     """One `GoalInference` per human over a shared goal set (the scene's remaining cans)."""
 
