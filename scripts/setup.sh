@@ -138,13 +138,14 @@ else
   say "build up to date (src/ unchanged)"
 fi
 
-# --- numba's cache of the planner's kernels ------------------------------------------------
-# Compiled once here, not by the first planner to start (which would take many seconds).
-kernels_hash="$( (sha256sum src/hrc_planner/hrc_planner/pomdp/*.py; echo "$req_hash") | sha256sum | cut -d' ' -f1)"
+# --- numba's cache of the planner's and the belief tracker's kernels -----------------------
+# Compiled once here, not by the first planner or tracker to start (which would take seconds).
+kernels_hash="$( (sha256sum src/hrc_planner/hrc_planner/pomdp/*.py src/hrc_belief/hrc_belief/step_kernel.py; echo "$req_hash") | sha256sum | cut -d' ' -f1)"
 kernels_stamp="$ROOT/install/.hrc-kernels.sha256"
 if [ "$FORCE" = 1 ] || [ ! -f "$kernels_stamp" ] || [ "$(cat "$kernels_stamp")" != "$kernels_hash" ]; then
-  say "compiling the planner's kernels into numba's cache"
-  if (set +u; source "$ROOT/install/setup.bash"; set -u; "$PYV" -m hrc_planner.warm_up); then
+  say "compiling the planner's and the belief tracker's kernels into numba's cache"
+  if (set +u; source "$ROOT/install/setup.bash"; set -u; "$PYV" -m hrc_planner.warm_up \
+      && "$PYV" -c "from hrc_belief.goal_inference import warm_up; print(f'[warm_up] belief kernel ready in {warm_up():.1f} s')"); then
     echo "$kernels_hash" > "$kernels_stamp"
   else
     say "WARNING: compiling the kernels failed; the planner will compile them when it starts"
