@@ -353,7 +353,11 @@ class GoalInference:
         """A goal near the hand left the table: the reach that ended there is scored when the
         hand then rests at it (a grasp lingers; a hand carrying a can past another does not).
         When the hand came to rest at the can just before (a rest reset), that reach is the
-        one scored."""
+        one scored. A second can that leaves while the hand is still at the first (both within
+        reach of it) does not replace the first."""
+        if self._pending is not None and self.p_last is not None and np.linalg.norm(
+                self._pending[1] - self.p_last) <= self.params.grasp_radius_m:
+            return
         self._pending = None
         steps = self._steps
         if len(steps) < 2 and self._segment is not None:
