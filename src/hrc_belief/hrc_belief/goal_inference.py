@@ -353,15 +353,17 @@ class GoalInference:
         """A goal near the hand left the table: the reach that ended there is scored when the
         hand then rests at it (a grasp lingers; a hand carrying a can past another does not).
         When the hand came to rest at the can just before (a rest reset), that reach is the
-        one scored. A second can that leaves while the hand is still at the first (both within
-        reach of it) does not replace the first."""
+        one scored. A reach is scored once, and a second can that leaves while the hand is still
+        at the first (both within reach of it) does not replace the first."""
         if self._pending is not None and self.p_last is not None and np.linalg.norm(
                 self._pending[1] - self.p_last) <= self.params.grasp_radius_m:
             return
         self._pending = None
         steps = self._steps
-        if len(steps) < 2 and self._segment is not None:
-            steps, end = self._segment
+        if len(steps) >= 2:
+            self._steps = []            # scored once: not kept as the last segment
+        elif self._segment is not None:
+            (steps, end), self._segment = self._segment, None
             if np.linalg.norm(goal_xyz - end) > self.params.grasp_radius_m:
                 return
         rows = [(np.concatenate((e[ids.index(goal_id)], mix[ids.index(goal_id)])), len(ids))

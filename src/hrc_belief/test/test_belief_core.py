@@ -320,3 +320,28 @@ def test_a_goal_switch_mid_reach_is_followed_faster_than_with_one_beta():
     # one beta, the whole reach as evidence: the net motion points between a and c, at b
     assert fixed.most_likely() != "c" and fixed.belief()["c"] < 0.01
     assert shipped.most_likely() == "c" and shipped.belief()["c"] > 0.5
+
+
+def test_a_second_can_taken_with_the_first_does_not_relabel_the_reach():
+    ids = ["a", "b", "c"]
+    goals = np.array([[0.45, -0.3, 0.84], [0.5, 0.3, 0.84], [0.45, 0.3, 0.84]])   # b beside c
+
+    def reach(extra_removal: bool):
+        est = GoalInference(InferenceParams(), ids, goals)
+        t = 0.0
+        for p in line([1.2, 0.0, 0.9], goals[2], 12):
+            est.update(t, p)
+            t += 0.1
+        est.set_goals(["a", "b"], goals[:2])      # the hand takes c
+        est.update(t, goals[2])
+        t += 0.1
+        if extra_removal:
+            est.set_goals(["a"], goals[:1])       # b, within reach too, leaves a step later
+        for _ in range(3):
+            est.update(t, goals[2])
+            t += 0.1
+        return est.learned_state()
+
+    alone, both = reach(False), reach(True)
+    assert not np.allclose(alone[0], 0.0)        # the grasp of c was learned from
+    assert all(np.allclose(x, y) for x, y in zip(alone, both))
