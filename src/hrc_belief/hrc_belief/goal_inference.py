@@ -83,6 +83,9 @@ DEFAULT_HYPOTHESES: tuple = (
 # Coordinates beyond this (m) are rejected: far beyond any table, and squares stay finite.
 MAX_ABS_COORD = 1e6
 
+# A hand within this of where a can left has not moved on since (m).
+SAME_PLACE_M = 0.02
+
 # A reach's steps kept for its score at the grasp (a hand that never rests: the first ones).
 MAX_SCORED_STEPS = 300
 
@@ -222,7 +225,7 @@ class GoalInference:
         self._cond = np.zeros((0, w.size))   # log P(goal | hypothesis), one column each
         self._steps: list = []            # (goal ids, P(goal | h), P(goal | lam)) per step
         self._segment = None              # (goal ids, score, n, end point) of the last reach
-        self._pending = None              # (mean score, goal point) of a grasp not yet confirmed
+        self._pending = None              # (mean score, goal, hand point) of a grasp not yet confirmed
         self._probs = np.zeros(0)
         self._history: list = []          # (t, p) for the direction window
         self._d_used = np.zeros(0)        # distances from the last point used as evidence
@@ -353,10 +356,10 @@ class GoalInference:
         """A goal near the hand left the table: the reach that ended there is scored when the
         hand then rests at it (a grasp lingers; a hand carrying a can past another does not).
         When the hand came to rest at the can just before (a rest reset), that reach is the
-        one scored. A reach is scored once, and a second can that leaves while the hand is still
-        at the first (both within reach of it) does not replace the first."""
+        one scored. A reach is scored once, and a second can that leaves before the hand has
+        moved from where the first left (both within its reach) does not replace the first."""
         if self._pending is not None and self.p_last is not None and np.linalg.norm(
-                self._pending[1] - self.p_last) <= self.params.grasp_radius_m:
+                self._pending[2] - self.p_last) <= SAME_PLACE_M:
             return
         self._pending = None
         steps = self._steps
@@ -376,7 +379,7 @@ class GoalInference:
         p = np.array([r for r, _ in rows])
         share = np.array([fl / n for _, n in rows])[:, None]
         self._pending = (np.log(p * (1.0 - fl) + share).mean(axis=0),
-                         np.array(goal_xyz, dtype=float))
+                         np.array(goal_xyz, dtype=float), self.p_last.copy())
 
     def _learn(self, mean_score: np.ndarray) -> None:
         """Each hypothesis's mean log-probability of the grasped goal over its reach joins
@@ -515,7 +518,7 @@ class GoalInference:
                 self._rest_since, self._rest_restarted = t_prev, False
             if not self._rest_restarted and t - self._rest_since >= prm.rest_time_s - 1e-9:
                 if self._pending is not None:
-                    mean_score, goal = self._pending
+                    mean_score, goal, _ = self._pending
                     self._pending = None
                     if np.linalg.norm(goal - (x, y, z)) <= prm.grasp_radius_m:
                         self._learn(mean_score)
