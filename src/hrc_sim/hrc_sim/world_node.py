@@ -293,7 +293,9 @@ class WorldNode(Node):
         msg.taken_by = [a for _, a in w.taken]
         msg.total = w.total
         msg.started = bool(self.started)
-        msg.elapsed_s = float(w.elapsed)
+        # the episode clock stops when the table is cleared: a tick that caught up several
+        # steps on a late timer publishes the done status after them
+        msg.elapsed_s = float(w.elapsed if w.completion_time is None else w.completion_time)
         msg.done = w.done
         self.pub_status.publish(msg)
         self._last["status"] = time.monotonic()
