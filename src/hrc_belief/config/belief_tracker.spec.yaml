@@ -8,8 +8,8 @@ human_ids:
 
 hypotheses:
   type: list
-  description: 'how hands may move, with prior weights: "ioc BETA RATE WEIGHT" (MaxEnt IOC, beta 1/m, goal-switch rate 1/s) or "direction K WEIGHT"'
-  constraint: 1-64 hypotheses; beta, k, weight > 0, rate >= 0
+  description: 'how hands may move, with prior weights: "ioc BETA RATE WEIGHT" (MaxEnt IOC, beta 1/m, goal-switch rate 1/s), "direction K WEIGHT" or "bow BETA OUTLIER WEIGHT" (bowed reach)'
+  constraint: 1-128 hypotheses; beta, k, weight > 0, rate >= 0, 0 <= outlier < 1
 
 hypothesis_memory:
   type: float

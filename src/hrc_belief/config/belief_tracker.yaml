@@ -6,24 +6,37 @@
     # listed in /scene's human_ids (e.g. human_1, human_2 in the two_humans scenario).
     human_ids: ["human"]
     # How hands may move, each a hypothesis with its prior weight: "ioc BETA RATE WEIGHT"
-    # (MaxEnt IOC, beta 1/m, goal-switch rate 1/s) or "direction K WEIGHT". The population
+    # (MaxEnt IOC, beta 1/m, goal-switch rate 1/s), "direction K WEIGHT" or "bow BETA OUTLIER
+    # WEIGHT" (a reach bowing to one side, beta 1/m, share of off-model steps). The population
     # prior fitted by calibrate_belief (every human preset and hand noise, training seeds
     # 1000+); equals hrc_belief.goal_inference.DEFAULT_HYPOTHESES. The weights then learn
     # the person from each grasped reach.
     hypotheses: [
-      "ioc 40 0 0.165",
-      "ioc 40 0.5 0.181",
-      "ioc 79 0 0.03",
-      "ioc 79 0.5 0.238",
-      "ioc 79 2 0.018",
-      "ioc 159 0.5 0.026",
-      "ioc 632 0.5 0.035",
-      "ioc 632 2 0.093",
-      "ioc 632 5 0.078",
-      "ioc 5022 0 0.015",
-      "ioc 10022 0 0.037",
-      "ioc 20000 0 0.046",
-      "direction 30 0.036"]
+      "ioc 10 2 0.007",
+      "ioc 10 5 0.05",
+      "ioc 20 0 0.008",
+      "ioc 20 0.5 0.002",
+      "ioc 40 0 0.009",
+      "ioc 40 0.5 0.023",
+      "ioc 40 2 0.048",
+      "ioc 79 5 0.002",
+      "ioc 159 2 0.019",
+      "ioc 159 5 0.002",
+      "ioc 317 0.5 0.236",
+      "ioc 317 5 0.002",
+      "ioc 632 0 0.068",
+      "ioc 632 0.5 0.002",
+      "ioc 632 5 0.025",
+      "ioc 5022 0 0.046",
+      "ioc 5022 0.5 0.011",
+      "ioc 10022 0 0.059",
+      "ioc 10022 0.5 0.003",
+      "bow 317 0.2 0.219",
+      "bow 632 0.2 0.019",
+      "bow 1262 0.2 0.002",
+      "bow 2516 0.2 0.011",
+      "bow 5022 0.2 0.026",
+      "bow 10022 0.2 0.1"]
     hypothesis_memory: 0.97   # weight of the reaches before the last in the learned weights
     score_gain: 1.0           # learning rate of the weights per grasped reach (0: the prior)
     direction_window_s: 0.3   # velocity window of the direction hypotheses, s

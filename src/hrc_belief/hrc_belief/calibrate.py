@@ -1,14 +1,18 @@
 """`calibrate_belief`: the population prior over the tracker's hypotheses about how hands move.
 
-A wide set of candidate hypotheses (MaxEnt IOC on a grid of beta and goal-switch rates, and
-direction-only ones on a grid of k) is replayed over seeded simulated episodes of every human
-preset and hand noise (training seeds, disjoint from evaluate_belief's), with the online
-learning off. Each candidate's probability of the true goal at every REACH step is recorded,
-and the mixture weights that minimise the mean log-loss (convex in the weights; each cell of
-scenario x preset x noise weighs the same) are found by EM. Weights below `--min-weight` are
-dropped and the rest renormalised: goal_inference.DEFAULT_HYPOTHESES and config/
-belief_tracker.yaml ship the result (set by hand from the printed list). The paper's single
-beta (DEFAULT_BETA) is fitted alongside, by maximum likelihood on the nominal hand.
+A wide set of candidate hypotheses (MaxEnt IOC on a grid of beta and goal-switch rates,
+direction-only ones on a grid of k, bowed reaches on a grid of beta and outlier share) is
+replayed over seeded simulated episodes of every human preset and hand noise (training seeds,
+disjoint from evaluate_belief's), with the online learning off. Each candidate's probability
+of the true goal at every REACH step is recorded. The tracker learns each person's weights
+online, so what it needs is every hypothesis that some kind of hand needs: the mixture weights
+that minimise the mean log-loss (convex in the weights; EM) are fitted per cell of scenario x
+preset x noise, and a candidate is kept when it weighs at least `--keep` in some cell. The
+population prior is then the EM fit over all cells (each weighing the same) on the kept ones,
+floored at `--floor` so that learning can reach each of them. goal_inference.
+DEFAULT_HYPOTHESES and config/belief_tracker.yaml ship the result (set by hand from the
+printed list). The paper's single beta (DEFAULT_BETA) is fitted alongside, by maximum
+likelihood on the nominal hand.
 """
 from __future__ import annotations
 
@@ -27,17 +31,20 @@ from .sources import make_episodes
 
 BETAS = tuple(float(b) for b in np.round(np.geomspace(10.0, 20000.0, 12)))
 RATES = (0.0, 0.5, 2.0, 5.0)
-# Goal switches only for the vaguer hypotheses: a sharp one that may switch follows every
-# bend of a curved reach and is confidently wrong along it.
-SWITCH_BETA_MAX = 700.0
+# A sharp hypothesis that switches goals fast fits the training's clean goal-switching hands
+# and follows single noisy steps on others: the shipped set has it switch at SLOW_RATE.
+FAST_SWITCH_BETA_MAX = 700.0
+SLOW_RATE = 0.5
 DIRECTION_KS = (1.0, 3.0, 10.0, 30.0)
+BOW_BETAS = (317.0, 632.0, 1262.0, 2516.0, 5022.0, 10022.0)
+BOW_OUTLIERS = (0.2,)
 UPPER = 50000.0      # search bound for the fixed beta, 1/m
 
 
 def candidates() -> tuple:
-    return tuple(("ioc", b, r, 1.0) for b in BETAS for r in RATES
-                 if r == 0.0 or b <= SWITCH_BETA_MAX) + \
-        tuple(("direction", k, 1.0) for k in DIRECTION_KS)
+    return tuple(("ioc", b, r, 1.0) for b in BETAS for r in RATES) + \
+        tuple(("direction", k, 1.0) for k in DIRECTION_KS) + \
+        tuple(("bow", b, o, 1.0) for b in BOW_BETAS for o in BOW_OUTLIERS)
 
 
 def true_goal_probs(episodes, params: InferenceParams) -> np.ndarray:
@@ -74,7 +81,7 @@ def fit_mixture(cells: list[np.ndarray], iters: int = 500) -> tuple[np.ndarray, 
 
 
 def calibrate(scenarios, humans, noises, reaches: int, seed: int, dt: float = 0.1,
-              min_weight: float = 0.01) -> dict:
+              keep: float = 0.1, floor: float = 0.002) -> dict:
     cands = candidates()
     params = InferenceParams(hypotheses=cands, score_gain=0.0)
     cells, names, nominal = [], [], []
@@ -84,13 +91,21 @@ def calibrate(scenarios, humans, noises, reaches: int, seed: int, dt: float = 0.
         names.append(f"{sc}/{hu}/{nz:g}")
         if hu == "nominal" and nz == noises[0]:
             nominal.extend(eps)
-    w, loss = fit_mixture(cells)
-    keep = w >= min_weight
-    shipped = [(*c[:-1], round(float(x / w[keep].sum()), 3)) for c, x, k in zip(cands, w, keep)
-               if k]
-    wk = np.where(keep, w, 0.0)
-    wk /= wk.sum()
-    per_cell = {n: float(-np.log(np.maximum(P @ wk, 1e-300)).mean()) for n, P in zip(names, cells)}
+    _, loss = fit_mixture(cells)
+    kept = np.zeros(len(cands), dtype=bool)
+    for P in cells:
+        kept |= fit_mixture([P], 300)[0] >= keep
+    for i, c in enumerate(cands):           # a fast sharp switcher: its slow twin instead
+        if kept[i] and c[0] == "ioc" and c[1] > FAST_SWITCH_BETA_MAX and c[2] > SLOW_RATE:
+            kept[i] = False
+            kept[cands.index(("ioc", c[1], SLOW_RATE, 1.0))] = True
+    w, _ = fit_mixture([P[:, kept] for P in cells])
+    w = np.maximum(w, floor)
+    w /= w.sum()
+    shipped = [(*c[:-1], round(float(x), 3))
+               for c, x in zip([c for c, k in zip(cands, kept) if k], w)]
+    per_cell = {n: float(-np.log(np.maximum(P[:, kept] @ w, 1e-300)).mean())
+                for n, P in zip(names, cells)}
     F, mask, true, *_ = replay(nominal, InferenceParams()).arrays()
     beta = fit_scale(F["ioc"], mask, true, upper=UPPER)
     return {"scenarios": list(scenarios), "humans": list(humans), "noises": list(noises),
@@ -111,14 +126,16 @@ def main(argv=None) -> int:
     ap.add_argument("--reaches", type=int, default=100, help="reaches per cell (default 100)")
     ap.add_argument("--seed", type=int, default=1000, help="first training seed (default 1000)")
     ap.add_argument("--dt", type=float, default=0.1, help="hand point period, s")
-    ap.add_argument("--min-weight", type=float, default=0.01,
-                    help="hypotheses lighter than this are dropped (default 0.01)")
+    ap.add_argument("--keep", type=float, default=0.1,
+                    help="keep a candidate that weighs this much in some cell (default 0.1)")
+    ap.add_argument("--floor", type=float, default=0.002,
+                    help="least prior weight of a kept hypothesis (default 0.002)")
     ap.add_argument("--json", help="also write the result to this file")
     a = ap.parse_args(argv)
     split = lambda s: [x.strip() for x in s.split(",") if x.strip()]  # noqa: E731
     t0 = time.perf_counter()
     res = calibrate(split(a.scenario), split(a.human), [float(x) for x in split(a.noise)],
-                    a.reaches, a.seed, a.dt, a.min_weight)
+                    a.reaches, a.seed, a.dt, a.keep, a.floor)
     res["seconds"] = time.perf_counter() - t0
     print(f"{res['candidates']} candidate hypotheses, {len(res['per_cell_log_loss'])} cells of "
           f"{a.reaches} reaches, seeds from {a.seed}")

@@ -18,13 +18,21 @@ and overconfident for a noisier, curving or goal-switching one. So the tracker k
     old motion at that rate.
   * ("direction", k): P(g) ~ exp(k cos(v, g - p_t)), v the motion over the last
     direction_window_s: for hands whose path is not straight at all.
+  * ("bow", beta, outlier): a reach that leaves at an unknown angle (BOW_ANGLES, prior
+    BOW_PRIOR) to the way to its goal and straightens out onto it, the angle shrinking with
+    the distance still to go; steps von Mises-Fisher around that way (concentration beta L),
+    or anywhere with probability `outlier` (a step back costs every goal alike). Real reaches
+    bow; under the straight-line models a bowed one is confidently wrong early on.
 
 P(goal) is the mixture sum_h w_h P(goal | h). The weights w_h start from a population prior
 (fitted by calibrate_belief on simulated hands of every kind, training seeds) and learn the
 person: at each grasp the reach's goal is known, and every hypothesis's mean log-probability
 of it over the reach joins its log-weight (exponential weights on the log-loss; older reaches
-fade by hypothesis_memory). Each P(goal | h) is a log-sum-exp (max subtracted), so far goals
-and large beta cannot underflow. One update is O(|G| |H|).
+fade by hypothesis_memory). Within a reach, each weight is also multiplied by how well its
+hypothesis predicted the hand's steps so far (its motion likelihood; `motion_evidence`
+tempers it, 1 = Bayes), so a reach that bows or switches moves the weight to the hypotheses
+that explain it. Each P(goal | h) is a log-sum-exp (max subtracted), so far goals and large
+beta cannot underflow. One update is O(|G| |H|) (bows: O(|G| |H| |BOW_ANGLES|)).
 
 Pure Python + numpy (no rclpy): the node, the evaluation and the runner call the same code.
 
@@ -52,7 +60,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .step_kernel import evidence_step
+from .step_kernel import bow_step, evidence_step
 
 _NO_EPS = np.zeros(0)
 
@@ -60,24 +68,37 @@ _NO_EPS = np.zeros(0)
 # (`calibrate_belief`): the fixed-beta variant of the tracker (`fixed_beta_params`).
 DEFAULT_BETA = 4900.0
 
-# The population prior over hypotheses, fitted by `calibrate_belief` (EM on the mixture's
-# log-loss over every human preset and hand noise, training seeds; weights below 1 % dropped).
-# ("ioc", beta 1/m, switch rate 1/s, weight) or ("direction", k, weight). config/
-# belief_tracker.yaml ships the same list (a test checks it).
+# The hypotheses and their population prior, fitted by `calibrate_belief` (those some human
+# preset and hand noise needs, weighted by EM on the mixture's log-loss over all of them;
+# training seeds). ("ioc", beta 1/m, switch rate 1/s, weight), ("direction", k, weight) or
+# ("bow", beta 1/m, outlier share, weight). config/belief_tracker.yaml ships the same list (a
+# test checks it).
 DEFAULT_HYPOTHESES: tuple = (
-    ("ioc", 40.0, 0.0, 0.165),
-    ("ioc", 40.0, 0.5, 0.181),
-    ("ioc", 79.0, 0.0, 0.03),
-    ("ioc", 79.0, 0.5, 0.238),
-    ("ioc", 79.0, 2.0, 0.018),
-    ("ioc", 159.0, 0.5, 0.026),
-    ("ioc", 632.0, 0.5, 0.035),
-    ("ioc", 632.0, 2.0, 0.093),
-    ("ioc", 632.0, 5.0, 0.078),
-    ("ioc", 5022.0, 0.0, 0.015),
-    ("ioc", 10022.0, 0.0, 0.037),
-    ("ioc", 20000.0, 0.0, 0.046),
-    ("direction", 30.0, 0.036),
+    ("ioc", 10.0, 2.0, 0.007),
+    ("ioc", 10.0, 5.0, 0.05),
+    ("ioc", 20.0, 0.0, 0.008),
+    ("ioc", 20.0, 0.5, 0.002),
+    ("ioc", 40.0, 0.0, 0.009),
+    ("ioc", 40.0, 0.5, 0.023),
+    ("ioc", 40.0, 2.0, 0.048),
+    ("ioc", 79.0, 5.0, 0.002),
+    ("ioc", 159.0, 2.0, 0.019),
+    ("ioc", 159.0, 5.0, 0.002),
+    ("ioc", 317.0, 0.5, 0.236),
+    ("ioc", 317.0, 5.0, 0.002),
+    ("ioc", 632.0, 0.0, 0.068),
+    ("ioc", 632.0, 0.5, 0.002),
+    ("ioc", 632.0, 5.0, 0.025),
+    ("ioc", 5022.0, 0.0, 0.046),
+    ("ioc", 5022.0, 0.5, 0.011),
+    ("ioc", 10022.0, 0.0, 0.059),
+    ("ioc", 10022.0, 0.5, 0.003),
+    ("bow", 317.0, 0.2, 0.219),
+    ("bow", 632.0, 0.2, 0.019),
+    ("bow", 1262.0, 0.2, 0.002),
+    ("bow", 2516.0, 0.2, 0.011),
+    ("bow", 5022.0, 0.2, 0.026),
+    ("bow", 10022.0, 0.2, 0.1),
 )
 
 # Coordinates beyond this (m) are rejected: far beyond any table, and squares stay finite.
@@ -89,21 +110,30 @@ SAME_PLACE_M = 0.02
 # A reach's steps kept for its score at the grasp (a hand that never rests: the first ones).
 MAX_SCORED_STEPS = 300
 
+# Start angles of a bowed reach to the way to its goal (rad, about the vertical), and their
+# prior (slight bows are likelier than strong ones: normal, 0.3 rad).
+BOW_ANGLES = np.linspace(-0.6, 0.6, 13)
+BOW_PRIOR = np.exp(-0.5 * (BOW_ANGLES / 0.3) ** 2)
+BOW_PRIOR /= BOW_PRIOR.sum()
+
 RESET_REASONS = ("start", "grasp", "target_removed", "rest", "turn", "gap", "manual")
 
 
 def parse_hypothesis(text: str) -> tuple:
-    """'ioc BETA RATE WEIGHT' or 'direction K WEIGHT' (the node's string form) -> a tuple."""
+    """'ioc BETA RATE WEIGHT', 'direction K WEIGHT' or 'bow BETA OUTLIER WEIGHT' (the node's
+    string form) -> a tuple."""
     parts = str(text).split()
     try:
         if parts and parts[0] == "ioc" and len(parts) == 4:
             return ("ioc", float(parts[1]), float(parts[2]), float(parts[3]))
         if parts and parts[0] == "direction" and len(parts) == 3:
             return ("direction", float(parts[1]), float(parts[2]))
+        if parts and parts[0] == "bow" and len(parts) == 4:
+            return ("bow", float(parts[1]), float(parts[2]), float(parts[3]))
     except ValueError:
         pass
-    raise ValueError(f"hypothesis {text!r}: expected 'ioc BETA RATE WEIGHT' or "
-                     f"'direction K WEIGHT'")
+    raise ValueError(f"hypothesis {text!r}: expected 'ioc BETA RATE WEIGHT', "
+                     f"'direction K WEIGHT' or 'bow BETA OUTLIER WEIGHT'")
 
 
 def format_hypothesis(h: tuple) -> str:
@@ -118,7 +148,7 @@ class InferenceParams:
     hypothesis_memory: float = 0.97     # weight of the reaches before the last one
     score_gain: float = 1.0             # learning rate of the weights per grasped reach
     score_floor: float = 0.01           # uniform share in the scores: bounds one step's loss
-    motion_evidence: tuple = (0.0, 0.3, 1.0)   # tempering of the motion likelihood (a grid)
+    motion_evidence: tuple = (1.0,)     # tempering of the motion likelihood (a grid)
     direction_window_s: float = 0.3     # s: velocity window of the direction hypotheses
     rest_speed: float = 0.15            # m/s: a step slower than this is "still"
     rest_time_s: float = 0.1            # still this long => new reach (at the rest point)
@@ -143,16 +173,18 @@ class InferenceParams:
                              "score_floor <= 1")
         hyps = tuple(parse_hypothesis(h) if isinstance(h, str) else tuple(h)
                      for h in self.hypotheses)
-        if not 1 <= len(hyps) <= 64:
-            raise ValueError("InferenceParams.hypotheses: 1 to 64 hypotheses")
+        if not 1 <= len(hyps) <= 128:
+            raise ValueError("InferenceParams.hypotheses: 1 to 128 hypotheses")
         for h in hyps:
-            ok = (h[0] == "ioc" and len(h) == 4) or (h[0] == "direction" and len(h) == 3)
+            ok = (h[0] in ("ioc", "bow") and len(h) == 4) or (h[0] == "direction"
+                                                              and len(h) == 3)
             nums = h[1:] if ok else ()
             if not ok or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in nums) \
-                    or nums[-1] <= 0 or (h[0] == "ioc" and (h[1] <= 0 or h[2] < 0)) \
-                    or (h[0] == "direction" and h[1] < 0):
+                    or nums[-1] <= 0 or (h[0] in ("ioc", "bow") and h[1] <= 0) \
+                    or (h[0] == "ioc" and h[2] < 0) or (h[0] == "direction" and h[1] < 0) \
+                    or (h[0] == "bow" and not 0.0 <= h[2] < 1.0):
                 raise ValueError(f"InferenceParams.hypotheses: bad hypothesis {h!r} (beta > 0, "
-                                 f"rate >= 0, k >= 0, weight > 0)")
+                                 f"rate >= 0, k >= 0, 0 <= outlier < 1, weight > 0)")
         object.__setattr__(self, "hypotheses", tuple((h[0], *map(float, h[1:])) for h in hyps))
         lams = tuple(float(x) for x in self.motion_evidence)
         if not 1 <= len(lams) <= 8 or not all(0.0 <= x <= 1.0 for x in lams):
@@ -195,15 +227,21 @@ class GoalInference:
         ioc = [h for h in prm.hypotheses if h[0] == "ioc" and h[2] == 0.0] + \
             [h for h in prm.hypotheses if h[0] == "ioc" and h[2] > 0.0]
         dirs = [h for h in prm.hypotheses if h[0] == "direction"]
-        self._hypotheses = ioc + dirs
+        bows = [h for h in prm.hypotheses if h[0] == "bow"]
+        self._hypotheses = ioc + dirs + bows
         self._betas = np.array([h[1] for h in ioc])
         self._rates = np.array([h[2] for h in ioc])
         first = int(np.sum(self._rates == 0.0))
         self._switching = slice(first, len(ioc))            # columns with goal changes
         self._any_switch = first < len(ioc)
         self._dir_scales = np.array([h[1] for h in dirs])
+        self._bow_betas = np.array([h[1] for h in bows])
+        self._bow_outliers = np.array([h[2] for h in bows])
+        self._bow_col = len(ioc) + len(dirs)
+        self._acc = np.zeros((len(bows), 0, BOW_ANGLES.size))   # see step_kernel.bow_step
+        self._e = np.zeros((0, len(self._hypotheses)))            # exp(_cond)
         self._n_ioc = len(ioc)
-        w = np.array([h[-1] for h in ioc] + [h[-1] for h in dirs])
+        w = np.array([h[-1] for h in self._hypotheses])
         self._log_w_base = np.log(w / w.sum())          # the population prior
         self._learned = np.zeros(w.size)                # from grasped reaches, decayed
         self._log_w = self._log_w_base.copy()           # weights at the reach's start
@@ -270,6 +308,9 @@ class GoalInference:
         if self._cond.shape[0] == old.size and old.size:
             cond = self._cond + (self._log_prior - old)[:, None]
             self._cond = cond - _lse_cols(cond)[None, :]
+            if self._bow_betas.size:
+                self._set_bow(self._acc)
+                self._cond[:, self._bow_col:] = self._bow_cond()
         self._marginalise()
 
     def _rebuild_prior(self) -> None:
@@ -328,6 +369,14 @@ class GoalInference:
                 cond -= _lse_cols(cond)[None, :]
         elif fresh:
             cond[fresh] = self._log_prior[fresh][:, None]
+        if self._bow_betas.size:
+            acc = np.zeros((self._bow_betas.size, len(ids), BOW_ANGLES.size))
+            if have:
+                acc[:, have] = self._acc[:, [kept[j] for j in have]]
+            if fresh:
+                acc[:, fresh] = BOW_PRIOR
+            self._set_bow(acc)
+            cond[:, self._bow_col:] = self._bow_cond()
         self._cond = cond
         self._d0 = self._dist(self.p0) if self.p0 is not None else np.zeros(len(ids))
         self._d_used = self._dist(self._p_used) if self._p_used is not None \
@@ -342,6 +391,18 @@ class GoalInference:
         diff = self._goals - p
         return np.sqrt(np.einsum("ij,ij->i", diff, diff))
 
+    def _set_bow(self, acc: np.ndarray) -> None:
+        """Bowed-reach likelihoods, rescaled so that with the prior over the goals there are
+        they sum to 1 (step_kernel.bow_step)."""
+        if acc.shape[1]:
+            acc = acc / np.einsum("bgk,g->b", acc, self._prior_p)[:, None, None]
+        self._acc = acc
+
+    def _bow_cond(self) -> np.ndarray:
+        """log P(goal | bow hypothesis), goals by row."""
+        with np.errstate(divide="ignore"):
+            return np.log(self._acc.sum(axis=2) * self._prior_p[None, :]).T
+
     def _marginalise(self) -> None:
         """P(goal) = sum_h w_h P(goal | h)."""
         if self._cond.shape[0] == 0:
@@ -349,6 +410,7 @@ class GoalInference:
             return
         e = np.exp(self._cond - self._cond.max(axis=0))
         e /= e.sum(axis=0)
+        self._e = e
         g = (e @ self._W) @ self._v
         self._probs = g / g.sum()
 
@@ -414,6 +476,8 @@ class GoalInference:
         v = np.exp(self._v_learned - self._v_learned.max())
         self._v = v / v.sum()
         self._cond = np.repeat(self._log_prior[:, None], n_h, axis=1)
+        self._acc = np.broadcast_to(BOW_PRIOR, (self._bow_betas.size, len(self.goal_ids),
+                                                BOW_ANGLES.size)).copy()
         self._marginalise()
         self._rest_since, self._rest_restarted = None, False
 
@@ -450,10 +514,15 @@ class GoalInference:
         d, e = np.empty(n_g), np.empty((n_g, n_h))
         mix, probs = np.empty((n_g, self._lams.size)), np.empty(n_g)
         step = pt - self._p_used
-        evidence_step(self._cond, e, mix, probs, d, self._d_used, self._goals, pt,
+        if self._bow_betas.size:
+            bow_step(self._acc, self._cond, e, self._motion, self._bow_col, self._bow_betas,
+                     self._bow_outliers, BOW_ANGLES, self._goals, self._p_used, step,
+                     self._d_used, self._d0, self._prior_p, self._learn_motion)
+        evidence_step(self._cond, self._e, e, mix, probs, d, self._d_used, self._goals, pt,
                       math.sqrt(float(step @ step)), pt - self._history[0][1], self._betas,
                       first, eps, self._prior_p, self._log_prior, self._dir_scales, self._log_w,
                       self._motion, self._lams, self._W, self._v, self._learn_motion)
+        self._e = e
         if len(self._steps) < MAX_SCORED_STEPS:     # kept to score the reach at a grasp
             self._steps.append((self.goal_ids, e, mix))
         self._d_used, self._p_used, self._t_used = d, pt, t

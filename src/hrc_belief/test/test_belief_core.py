@@ -229,11 +229,75 @@ def test_shipped_default_matches_the_node_config():
 def test_hypotheses_have_a_string_form_and_bad_ones_are_refused():
     assert parse_hypothesis("ioc 4900 0.5 0.2") == ("ioc", 4900.0, 0.5, 0.2)
     assert parse_hypothesis("direction 10 0.1") == ("direction", 10.0, 0.1)
+    assert parse_hypothesis("bow 632 0.2 0.1") == ("bow", 632.0, 0.2, 0.1)
     assert format_hypothesis(("ioc", 4900.0, 0.5, 0.2)) == "ioc 4900 0.5 0.2"
-    for bad in ("ioc 4900 0.5", "direction x 0.1", "spline 1 2", ""):
+    for bad in ("ioc 4900 0.5", "direction x 0.1", "spline 1 2", "bow 632 0.1", ""):
         with pytest.raises(ValueError):
             parse_hypothesis(bad)
     assert InferenceParams(hypotheses=("ioc 50 0 1",)).hypotheses == (("ioc", 50.0, 0.0, 1.0),)
+    for bad in ("bow 632 1 1", "bow 0 0.2 1", "bow 632 -0.1 1"):
+        with pytest.raises(ValueError):
+            InferenceParams(hypotheses=(bad,))
+
+
+THREE = (["a", "b", "c"], np.array([[0.45, -0.3, 0.84], [0.45, 0.0, 0.84], [0.45, 0.3, 0.84]]))
+
+
+def _bowed_path(n=16, offset=0.22):
+    """A reach from the hand's start to b that bows out toward c's side and straightens
+    out onto b (a quadratic Bezier curve)."""
+    start = np.array([1.2, 0.0, 0.84])
+    ctrl = 0.5 * (start + THREE[1][1]) + np.array([0.0, offset, 0.0])
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    return (1 - s) ** 2 * start + 2 * s * (1 - s) * ctrl + s ** 2 * THREE[1][1]
+
+
+def test_a_bowed_reach_is_read_right_by_the_bow_hypothesis_and_not_by_maxent():
+    bow = GoalInference(InferenceParams(hypotheses=(("bow", 2000.0, 0.2, 1.0),)), *THREE)
+    ioc = GoalInference(fixed_beta_params(beta=2000.0), *THREE)
+    for k, p in enumerate(_bowed_path()[:8]):           # a little under half of the path
+        bow.update(0.1 * k, p)
+        ioc.update(0.1 * k, p)
+    assert bow.most_likely() == "b" and bow.belief()["b"] > 0.9
+    assert ioc.most_likely() == "c" and ioc.belief()["b"] < 0.01
+
+
+def test_a_step_back_costs_every_goal_alike_under_the_outlier_share():
+    def after_step_back(outlier):
+        est = GoalInference(InferenceParams(hypotheses=(("bow", 5000.0, outlier, 1.0),)), *THREE)
+        pts = line([1.2, 0.0, 0.84], THREE[1][0], 10)[:5]          # toward a
+        pts.append(pts[-1] + np.array([0.03, 0.06, 0.0]))        # aside and back
+        for k, p in enumerate(pts):
+            before = est.belief()["a"]
+            est.update(0.1 * k, p)
+        return before, est.belief()["a"]
+    before, robust = after_step_back(0.2)
+    assert before > 0.99 and robust > 0.9
+    _, strict = after_step_back(0.0)
+    assert strict < 0.1
+
+
+def test_bow_hypotheses_follow_goal_set_and_prior_changes():
+    est = GoalInference(InferenceParams(hypotheses=(("bow", 1000.0, 0.2, 0.5),
+                                                    ("ioc", 100.0, 0.0, 0.5))), *THREE)
+    for k, p in enumerate(_bowed_path()[:6]):
+        est.update(0.1 * k, p)
+    cond = np.exp(est.conditional_log_probs())
+    ratio = cond[1, 0] / cond[2, 0]
+    est.set_goals(["b", "c"], THREE[1][1:])          # a (unlikely) leaves
+    cond = np.exp(est.conditional_log_probs())
+    assert cond.sum(axis=0) == pytest.approx([1.0, 1.0])
+    assert cond[0, 0] / cond[1, 0] == pytest.approx(ratio)       # same evidence, renormalised
+    est.set_goals(["b", "c", "d"], np.vstack([THREE[1][1:], [[0.6, 0.0, 0.84]]]))
+    cond = np.exp(est.conditional_log_probs())
+    assert cond.sum(axis=0) == pytest.approx([1.0, 1.0]) and cond[2, 0] == pytest.approx(1 / 3)
+    est.set_prior({"d": 2.0})
+    cond = np.exp(est.conditional_log_probs())
+    assert cond.sum(axis=0) == pytest.approx([1.0, 1.0]) and cond[2, 0] > 1 / 3
+    for k, p in enumerate(_bowed_path()[6:10]):      # and the evidence goes on from there
+        est.update(0.6 + 0.1 * k, p)
+    assert est.most_likely() == "b"
+    assert np.exp(est.conditional_log_probs()).sum(axis=0) == pytest.approx([1.0, 1.0])
 
 
 def test_belief_is_the_weighted_mixture_of_the_hypotheses():
