@@ -270,6 +270,7 @@ class GoalInference:
         self._p_used: np.ndarray | None = None
         self._t_used: float | None = None
         self.p0: np.ndarray | None = None
+        self._p0_xyz: tuple | None = None     # p0 as floats, for the per-step rules
         self.p_last: np.ndarray | None = None
         self.t_last: float | None = None
         self.reach_start_t: float | None = None
@@ -460,6 +461,7 @@ class GoalInference:
         n_h = self._log_w.size
         self._steps = []
         self.p0 = None if p is None else np.array(p, dtype=float)
+        self._p0_xyz = None if p is None else tuple(self.p0.tolist())
         self._p_used, self._t_used = self.p0, t
         self.reach_start_t = t
         self.points_in_reach = 1 if p is not None else 0
@@ -502,7 +504,9 @@ class GoalInference:
         """
         n_g, n_h = self._cond.shape
         if n_g == 0 or t <= self._t_used:
-            return self._dist(pt)
+            d = self._dist(pt)
+            self._excess = d - self._d0
+            return d
         if self._any_switch:
             dt = t - self._t_used
             if self._eps_dt is None or abs(dt - self._eps_dt) > 1e-9:
@@ -511,18 +515,17 @@ class GoalInference:
             eps, first = self._eps, self._switching.start
         else:
             eps, first = _NO_EPS, self._n_ioc
-        d, e = np.empty(n_g), np.empty((n_g, n_h))
+        d, e, x = np.empty(n_g), np.empty((n_g, n_h)), np.empty(n_g)
         mix, probs = np.empty((n_g, self._lams.size)), np.empty(n_g)
-        step = pt - self._p_used
         if self._bow_betas.size:
             bow_step(self._acc, self._cond, e, self._motion, self._bow_col, self._bow_betas,
-                     self._bow_outliers, BOW_ANGLES, self._goals, self._p_used, step,
+                     self._bow_outliers, BOW_ANGLES, self._goals, self._p_used, pt,
                      self._d_used, self._d0, self._prior_p, self._learn_motion)
-        evidence_step(self._cond, self._e, e, mix, probs, d, self._d_used, self._goals, pt,
-                      math.sqrt(float(step @ step)), pt - self._history[0][1], self._betas,
-                      first, eps, self._prior_p, self._log_prior, self._dir_scales, self._log_w,
+        evidence_step(self._cond, self._e, e, mix, probs, d, x, self._d_used, self._d0,
+                      self._goals, pt, self._p_used, self._history[0][1], self._betas, first,
+                      eps, self._prior_p, self._log_prior, self._dir_scales, self._log_w,
                       self._motion, self._lams, self._W, self._v, self._learn_motion)
-        self._e = e
+        self._e, self._excess = e, x
         if len(self._steps) < MAX_SCORED_STEPS:     # kept to score the reach at a grasp
             self._steps.append((self.goal_ids, e, mix))
         self._d_used, self._p_used, self._t_used = d, pt, t
@@ -565,9 +568,10 @@ class GoalInference:
         self.points_in_reach += 1
         if self._motion_reset(t, x, y, z, t_prev, qx, qy, qz) is not None:
             return self._probs
-        # a still step carries no evidence
-        d = self._evidence(t, pt) if self._rest_since is None else self._dist(pt)
-        self._excess = d - self._d0
+        if self._rest_since is None:
+            self._evidence(t, pt)           # also sets the excess
+        else:                               # a still step carries no evidence
+            self._excess = self._dist(pt) - self._d0
         return self._probs
 
     def _motion_reset(self, t: float, x: float, y: float, z: float, t_prev: float,
@@ -597,7 +601,7 @@ class GoalInference:
                 return "rest"
             return None
         self._rest_since, self._rest_restarted = None, False
-        px, py, pz = self.p0
+        px, py, pz = self._p0_xyz
         dx, dy, dz = qx - px, qy - py, qz - pz
         reach = math.sqrt(dx * dx + dy * dy + dz * dz)
         if reach >= prm.min_reach_m and (dx * sx + dy * sy + dz * sz) < prm.turn_cos * reach * slen:
@@ -606,7 +610,7 @@ class GoalInference:
             self._start_reach(t_prev, np.array((qx, qy, qz)), "turn")
             self.points_in_reach = 2
             self.path_length = slen
-            self._excess = self._evidence(t, pt) - self._d0
+            self._evidence(t, pt)
             return "turn"
         return None
 

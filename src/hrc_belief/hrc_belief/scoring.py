@@ -18,7 +18,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .goal_inference import GoalInference, InferenceParams
-from .reach_model import REACH, Episode
+from .reach_model import REACH
 
 
 @dataclass

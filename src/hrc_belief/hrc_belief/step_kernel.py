@@ -25,12 +25,12 @@ _FLOOR = 1e-280
 
 
 @njit(cache=True, nogil=True)
-def bow_step(acc, cond, e, motion, col0, betas, outliers, thetas, goals, q, step, d_used, d0,
+def bow_step(acc, cond, e, motion, col0, betas, outliers, thetas, goals, q, pt, d_used, d0,
              prior_p, learn_motion):
     """Bowed-reach hypotheses: a reach leaves at an angle theta_0 (a grid, unknown, uniform)
     to the way to its goal, turned about the vertical, and the angle shrinks in proportion to
     the distance still to go, theta = theta_0 d / d_0 (a reach that bows to one side and
-    straightens out onto the goal). A step of length L from q is von Mises-Fisher around that
+    straightens out onto the goal). A step of length L from q to pt is von Mises-Fisher around that
     turned way with concentration beta L, except that with probability outliers[b] it goes
     anywhere (uniform): a step back or aside then costs every goal alike.
 
@@ -40,13 +40,15 @@ def bow_step(acc, cond, e, motion, col0, betas, outliers, thetas, goals, q, step
     1 / (2 pi), as the MaxEnt columns').
     """
     n_b, n_g, n_k = acc.shape
-    L = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
+    sx, sy, sz = pt[0] - q[0], pt[1] - q[1], pt[2] - q[2]
+    L = math.sqrt(sx * sx + sy * sy + sz * sz)
     if n_g == 0:
         return
     if L <= 1e-12:
-        L = 0.0
-        step = np.ones(3)           # no evidence (kappa 0 below); any direction will do
-    ux, uy, uz = step[0] / L, step[1] / L, step[2] / L
+        L, sx, sy, sz = 0.0, 1.0, 0.0, 0.0  # no evidence (kappa 0 below); any direction does
+        ux, uy, uz = 1.0, 0.0, 0.0
+    else:
+        ux, uy, uz = sx / L, sy / L, sz / L
     # 1 - cosine of the step with each goal's turned way: the same for every bow hypothesis.
     # The angles are evenly spaced, so their cosines and sines follow by rotation.
     gap = np.empty((n_g, n_k))
@@ -102,13 +104,14 @@ def bow_step(acc, cond, e, motion, col0, betas, outliers, thetas, goals, q, step
 
 
 @njit(cache=True, nogil=True)
-def evidence_step(cond, e_prev, e, mix, probs, d, d_used, goals, pt, step_len, velocity,
+def evidence_step(cond, e_prev, e, mix, probs, d, excess, d_used, d0, goals, pt, q, p_window,
                   betas, switch_from, eps, prior_p, log_prior, dir_scales, log_w, motion, lams,
                   W, v, learn_motion):
     """Update cond (log P(goal | h)) and e (its exp) from e_prev (e at the last step), motion
     (the reach's motion log-likelihood per h), W (h's weight in each lam-mixture, when
-    learn_motion), mix (P(goal | lam)) and probs (P(goal)) for a hand now at pt; d gets the
-    distances from pt to the goals.
+    learn_motion), mix (P(goal | lam)) and probs (P(goal)) for a hand that moved from q to pt
+    (p_window: where it was direction_window_s ago); d gets the distances from pt to the
+    goals, excess d - d0.
 
     Columns: MaxEnt IOC hypotheses 0..n-1 (betas; those from switch_from on switch goals with
     probability eps[h - switch_from] per step), then direction hypotheses (dir_scales), then
@@ -123,6 +126,9 @@ def evidence_step(cond, e_prev, e, mix, probs, d, d_used, goals, pt, step_len, v
         dy = goals[g, 1] - pt[1]
         dz = goals[g, 2] - pt[2]
         d[g] = math.sqrt(dx * dx + dy * dy + dz * dz)
+        excess[g] = d[g] - d0[g]
+    step_len = math.sqrt((pt[0] - q[0]) ** 2 + (pt[1] - q[1]) ** 2 + (pt[2] - q[2]) ** 2)
+    velocity = pt - p_window
     vn = math.sqrt(velocity[0] ** 2 + velocity[1] ** 2 + velocity[2] ** 2)
     for h in range(n_dir):
         if h < n:
