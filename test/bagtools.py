@@ -29,10 +29,16 @@ def wait_for_counts(graph, bag_dir: Path, expected: dict[str, int], timeout: flo
     return got
 
 
-def wait_for_recording(graph, topics, timeout: float = 20.0) -> None:
-    """Wait until the recorder has subscribed to every topic."""
+def wait_for_recording(graph, topics, timeout: float = 20.0, publishers=()) -> None:
+    """Wait until the recorder has subscribed to every topic and, for each of `publishers`,
+    the subscription has matched it (seeing the subscriber in the graph comes first: a
+    volatile message published in between is lost)."""
     for t in topics:
         graph.wait_for_subscriber(t, timeout=timeout)
+    for pub in publishers:
+        if not graph.wait_until(lambda: pub.get_subscription_count() >= 1, timeout):
+            raise TimeoutError(f"{pub.topic_name}: no matched subscription within {timeout} s"
+                               f"{graph.describe_processes()}")
 
 
 def paced(n: int, period: float):

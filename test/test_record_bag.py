@@ -91,7 +91,7 @@ def test_record_every_type_exactly_and_read_back(ros_graph: RosGraph, tmp_path):
     bag = tmp_path / "bag"
     topics = list(TYPES) + ["/scene"]
     rec = start_recorder(g, bag, topics + ["/late"])
-    wait_for_recording(g, topics)
+    wait_for_recording(g, topics, publishers=list(pubs.values()))
     sent = [make(i) for i in range(N)]
     for i in paced(N, 0.01):
         for t, msg in sent[i].items():
@@ -185,7 +185,7 @@ def test_killed_recorder_leaves_a_truncated_readable_bag(ros_graph: RosGraph, tm
     pub = g.publisher("/joint_states", JointState, reliable(50))
     bag = tmp_path / "killed"
     rec = start_recorder(g, bag, ["/joint_states"], flush=0.1)
-    wait_for_recording(g, ["/joint_states"])
+    wait_for_recording(g, ["/joint_states"], publishers=[pub])
     for i in paced(60, 0.005):
         pub.publish(make(i % N)["/joint_states"])
     wait_for_counts(g, bag, {"/joint_states": 60})
@@ -220,7 +220,7 @@ def test_sigterm_while_messages_flow_leaves_a_complete_file(ros_graph: RosGraph,
     pub = g.publisher("/joint_states", JointState, reliable(50))
     bag = tmp_path / "flowing"
     rec = start_recorder(g, bag, ["/joint_states"], flush=0.1)
-    wait_for_recording(g, ["/joint_states"])
+    wait_for_recording(g, ["/joint_states"], publishers=[pub])
     stop = threading.Event()
 
     def spam():

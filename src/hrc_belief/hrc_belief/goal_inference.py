@@ -261,6 +261,7 @@ class GoalInference:
         self._d0 = np.zeros(0)
         self._excess = np.zeros(0)        # d_t - d_0 per goal
         self._cond = np.zeros((0, w.size))   # log P(goal | hypothesis), one column each
+        self._cond_behind = False         # the switching columns lag _e (see _sync_cond)
         self._steps: list = []            # (goal ids, P(goal | h), P(goal | lam)) per step
         self._segment = None              # (goal ids, score, n, end point) of the last reach
         self._pending = None              # (mean score, goal, hand point) of a grasp not yet confirmed
@@ -303,6 +304,7 @@ class GoalInference:
             if not (math.isfinite(w) and w > 0.0):
                 raise ValueError(f"prior weight of {gid!r} must be finite and > 0, got {w}")
             clean[str(gid)] = w
+        self._sync_cond()
         old = self._log_prior
         self._prior_weights = clean
         self._rebuild_prior()
@@ -349,6 +351,7 @@ class GoalInference:
         kept = [old_index.get(g) for g in ids]
         kept = [k if k is not None and np.array_equal(self._goals[k], pos[j]) else None
                 for j, k in enumerate(kept)]
+        self._sync_cond()
         old_cond = self._cond
         self.goal_ids = ids
         self._goals = pos
@@ -403,6 +406,15 @@ class GoalInference:
         """log P(goal | bow hypothesis), goals by row."""
         with np.errstate(divide="ignore"):
             return np.log(self._acc.sum(axis=2) * self._prior_p[None, :]).T
+
+    def _sync_cond(self) -> None:
+        """The kernel keeps the switching columns as probabilities only (_e); their logs are
+        taken when something needs them."""
+        if self._cond_behind:
+            sw = self._switching
+            with np.errstate(divide="ignore"):
+                self._cond[:, sw] = np.log(self._e[:, sw])
+            self._cond_behind = False
 
     def _marginalise(self) -> None:
         """P(goal) = sum_h w_h P(goal | h)."""
@@ -478,6 +490,7 @@ class GoalInference:
         v = np.exp(self._v_learned - self._v_learned.max())
         self._v = v / v.sum()
         self._cond = np.repeat(self._log_prior[:, None], n_h, axis=1)
+        self._cond_behind = False
         self._acc = np.broadcast_to(BOW_PRIOR, (self._bow_betas.size, len(self.goal_ids),
                                                 BOW_ANGLES.size)).copy()
         self._marginalise()
@@ -526,6 +539,7 @@ class GoalInference:
                       eps, self._prior_p, self._log_prior, self._dir_scales, self._log_w,
                       self._motion, self._lams, self._W, self._v, self._learn_motion)
         self._e, self._excess = e, x
+        self._cond_behind = self._any_switch
         if len(self._steps) < MAX_SCORED_STEPS:     # kept to score the reach at a grasp
             self._steps.append((self.goal_ids, e, mix))
         self._d_used, self._p_used, self._t_used = d, pt, t
@@ -643,6 +657,7 @@ class GoalInference:
     def conditional_log_probs(self) -> np.ndarray:
         """log P(goal | hypothesis), goals by row (goal_ids order), hypotheses by column (the
         order of hypothesis_weights)."""
+        self._sync_cond()
         return self._cond.copy()
 
     @property
