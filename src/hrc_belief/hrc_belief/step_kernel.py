@@ -4,11 +4,11 @@ As numpy expressions over (goals, hypotheses) the step costs some thirty small a
 operations, and their call overhead, not the arithmetic, set the update time (line_profiler:
 about 7x the single-beta tracker's). A loop over goals and hypotheses does the same
 arithmetic without temporaries, and the transcendental functions left in it are the cost:
-one exp per goal and hypothesis, and per goal, bow angle and bow hypothesis, computed in
-vectorisable loops (`_exp_into`). GoalInference owns
-the state and the meaning of every array (see its `_evidence`); these functions only update
-them in place. Compiled on first use and cached next to this file (NUMBA_CACHE_DIR moves the
-cache).
+one exp per goal and hypothesis, and per goal, bow angle and bow hypothesis, in loops that
+vectorise (`_exp_into`: numba's math.exp does not; 13 us of a 60 us update at 24 goals).
+GoalInference owns the state and the meaning of every array (see its `_evidence`); these
+functions only update them in place. Compiled on first use and cached next to this file
+(NUMBA_CACHE_DIR moves the cache).
 """
 from __future__ import annotations
 
