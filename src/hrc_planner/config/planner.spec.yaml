@@ -114,6 +114,11 @@ r_goal:
   description: 'R_goal: reward for taking a can'
   range: [0.0, 1000000.0]
 
+r_person_goal:
+  type: float
+  description: 'reward for a can a person takes: the team''s progress (0: only the robot''s cans count, as in the paper)'
+  range: [0.0, 1000000.0]
+
 r_obs:
   type: float
   description: 'R_obs: penalty within D_obs of the table or a can'

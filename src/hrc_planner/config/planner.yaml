@@ -30,6 +30,7 @@
     max_targets: 6            # DESPOT searches the nearest this many cans (+ heading, retreat, brake); 0: all
     discount: 0.98
     r_goal: 100.0
+    r_person_goal: 100.0      # a can the person takes counts as the robot's: the table is cleared together
     r_obs: -100.0
     r_hum: -500.0
     r_sb: -2.0

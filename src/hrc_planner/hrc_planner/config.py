@@ -109,7 +109,7 @@ def model_params(cfg: PlannerConfig, scenario):
         d_hum=cfg.d_hum if cfg.d_hum > 0 else d.d_hum,
         d_far=cfg.d_far if cfg.d_far > 0 else d.d_far,
         hand_radius=scenario.hand_radius,
-        rewards=Rewards(goal=cfg.r_goal, obstacle=cfg.r_obs, human=cfg.r_hum, brake=cfg.r_sb,
+        rewards=Rewards(goal=cfg.r_goal, person_goal=cfg.r_person_goal, obstacle=cfg.r_obs, human=cfg.r_hum, brake=cfg.r_sb,
                         time=cfg.r_t),
         human=HumanMotion(speed=cfg.model_human_speed, noise=cfg.model_human_noise),
         ssm=cfg.model_safety_layer, ssm_human_speed=cfg.model_safety_human_speed,

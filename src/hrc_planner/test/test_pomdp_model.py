@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from hrc_planner.pomdp.decision_rules import DecisionRules
-from hrc_planner.pomdp.hrc_model import HrcModel, HumanMotion, ModelParams, Phase, RoadmapArrays
+from hrc_planner.pomdp import kernels
+from hrc_planner.pomdp.hrc_model import (HrcModel, HumanMotion, ModelParams, Phase, RoadmapArrays,
+                                          Rewards)
 from hrc_planner.pomdp import rng as prng
 
 
@@ -470,3 +472,67 @@ def test_with_the_worlds_monitor_in_the_model_the_arm_slows_near_a_hand_and_stop
     ahead = (2.0, 0.4, 0.9)
     assert 0.0 < travel(True, ahead) < 0.9 * travel(False, ahead)
     assert travel(True, (0.1, 0.12, 0.9), steps=3) == 0.0     # a hand at the arm: it stands
+
+
+# -- the team's reward: a can the person takes counts as the robot's (Rewards.person_goal) --
+def team(person_goal=100.0, humans=((0.8, 0.08, 0.9),), dropoffs=((0.8, 1.0, 0.9),), vmax=np.pi):
+    return HrcModel(line_roadmap(vmax=vmax), humans, dropoffs,
+                    ModelParams(rewards=Rewards(person_goal=person_goal)))
+
+
+def test_a_can_the_person_takes_pays_the_team_reward_and_nothing_with_the_papers_reward():
+    # The hand is 0.08 m from can 0 (x = 0.8), reaching for it: it takes it in this step.
+    for person_goal in (100.0, 0.0):
+        m = team(person_goal)
+        x = particles(m, n=4, node=0, hand=(0.8, 0.08, 0.9), goal=0)
+        x1, r, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+        assert np.all(~m.remaining(x1)[:, 0])
+        assert np.allclose(r, m.p.rewards.time + m.p.rewards.brake + person_goal)
+
+
+def test_the_team_value_leaves_the_can_a_person_reaches_for_to_them():
+    # A slow arm (0.5 rad/s) at node 7 (x = 1.4), 12 steps from either can; the hand is 1 m
+    # from can 0 (19 steps) and reaches for it. Taking it first wastes the person's reach,
+    # and the arm then needs 24 more steps for can 1; leaving it, the table is clear at 19.
+    m, paper = team(vmax=0.5), team(0.0, vmax=0.5)
+    x = particles(m, n=2, node=7, hand=(0.8, 1.0, 0.9), goal=0)
+    steal, leave = x.copy(), x.copy()
+    steal[:, m.layout.HEADING], leave[:, m.layout.HEADING] = 0, 1
+    assert np.all(m.race_value(leave) > m.race_value(steal) + 10.0)
+    # The paper's reward counts only the robot's cans: stealing the can is worth more.
+    assert np.all(paper.race_value(steal) > paper.race_value(leave) + 10.0)
+
+
+def test_the_team_value_counts_the_cans_the_person_takes_after_the_arm_runs_out():
+    # An arm that cannot reach any can (inf arrival) still gets the person's takes.
+    m = team()
+    x = particles(m, n=1, node=7, hand=(0.8, 1.0, 0.9), goal=0)
+    steps = np.full((1, m.n_cans), np.inf)
+    k = len(x)
+    v = kernels.team_value(steps, np.ones((1, m.n_cans), bool), np.array([-1]),
+                           np.zeros((1, 1), np.int64), np.full((1, 1), int(Phase.REACH)),
+                           np.zeros((1, 1)), x[:, m.layout.hand(0)].reshape(k, 1, 3),
+                           m.rm.goal_points, m.goal_to_goal_steps, m.dropoffs,
+                           m._reach_steps, m._race_params)
+    assert v[0] > 0.5 * m.p.rewards.person_goal * m.discount ** 40
+
+
+def test_the_upper_bound_holds_when_the_person_clears_the_table():
+    """The arm never moves; the person takes both cans: the return stays below the bound."""
+    m = team(humans=((0.8, 0.3, 0.9),), dropoffs=((0.8, 0.5, 0.9),))
+    x = particles(m, n=16, node=0, hand=(0.8, 0.3, 0.9), goal=0)
+    ub = m.upper_bound(x)
+    value = np.zeros(len(x)); disc = np.ones(len(x)); alive = np.ones(len(x), bool)
+    rand = np.random.default_rng(0)
+    for _ in range(400):
+        x, r, _, term = m.step(x, np.full(len(x), m.brake_action), rand.random(len(x)))
+        value += np.where(alive, disc * r, 0.0)
+        disc *= m.discount
+        alive &= ~term
+        if not alive.any():
+            break
+    assert not alive.any()            # the person took every can
+    assert np.all(value <= ub + 1e-9)
+    # ... and the bound is that of the person's takes, not of the arm's alone
+    arm_only = team(0.0, humans=((0.8, 0.3, 0.9),), dropoffs=((0.8, 0.5, 0.9),))
+    assert np.all(ub > arm_only.upper_bound(x) + 1.0)

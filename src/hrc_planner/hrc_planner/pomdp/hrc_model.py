@@ -46,6 +46,9 @@ OBS_HASH_SEED = 0x0B5
 class Rewards:
     """Reward values (see the README of hrc_planner for how they were chosen)."""
     goal: float = 100.0      # R_goal: the robot takes a can
+    # a person takes a can: the table is cleared by both, so its progress is the robot's
+    # too (0: only the robot's cans count, the paper's reward)
+    person_goal: float = 100.0
     obstacle: float = -100.0  # R_obs: the arm within D_obs of the table or a can
     human: float = -500.0    # R_hum: the arm moving within D_hum of a hand
     brake: float = -2.0      # R_SB: the sudden brake
@@ -326,6 +329,19 @@ class HrcModel:
         off = gt[~np.eye(self.n_cans, dtype=bool)] if self.n_cans > 1 else np.array([np.inf])
         finite = off[np.isfinite(off)]
         self.min_goal_gap_steps = max(1, int(np.floor(finite.min() / self.p.dt))) if finite.size else 1
+        # Fewest steps between two takes of one person: the linger at the can, the way to the
+        # drop-off and the pause there, and back to the nearest can, at the model's hand speed
+        # less 0.05 m for the hand's noise (for the upper bound).
+        hm = self.p.human
+        near = np.linalg.norm(roadmap.goal_points[None, :, :] - self.dropoffs[:, None, :],
+                              axis=2).min(axis=1) if self.n_cans else np.zeros(len(self.dropoffs))
+        walk = np.maximum(2.0 * near - self.p.d_g - hm.dropoff_tolerance - 0.05, 0.0)
+        self.person_gap_steps = np.maximum(1, np.floor(
+            (hm.linger + hm.drop_pause) / self.p.dt + walk / (hm.speed * self.p.dt))).astype(np.int64)
+        # Mean steps from a drop-off to a can (the team value's people).
+        far = (np.linalg.norm(roadmap.goal_points[None, :, :] - self.dropoffs[:, None, :],
+                              axis=2).mean(axis=1) if self.n_cans else np.zeros(len(self.dropoffs)))
+        self._reach_steps = np.maximum(far - self.p.d_g, 0.0) / (hm.speed * self.p.dt)
         # Steps from each can's grasp node to every other can along the cached paths.
         self.goal_to_goal_steps = np.ascontiguousarray(np.ceil(gt.T / self.p.dt - 1e-9))  # [from, to]
         self._time_to_cans = np.ascontiguousarray(roadmap.time_to_goal[:self.n_cans])
@@ -348,7 +364,7 @@ class HrcModel:
         return kernels.record(
             kernels.STEP_PARAMS, dt=p.dt, dv=self.accel_per_step, stop_steps=self._stop_steps,
             max_hops=MAX_HOPS, home_action=-1 if self.home_action is None else self.home_action,
-            r_goal=r.goal, r_obs=r.obstacle, r_hum=r.human, r_sb=r.brake, r_t=r.time,
+            r_goal=r.goal, r_person=r.person_goal, r_obs=r.obstacle, r_hum=r.human, r_sb=r.brake, r_t=r.time,
             d_g=p.d_g, d_obs=p.d_obs, d_hum=p.d_hum, d_far=p.d_far, hand_radius=p.hand_radius,
             contact_margin=p.contact_margin, shield_band=p.shield_band,
             touch_margin=p.touch_margin, reach_per_radian=p.reach_per_radian,
@@ -368,7 +384,8 @@ class HrcModel:
         return kernels.record(
             kernels.RACE_PARAMS, commit_heading=self.rules.commit_heading, d_g=p.d_g,
             stride=hm.speed * p.dt, hold_steps=hold_steps, discount=self.discount,
-            r_goal=p.rewards.goal, r_t=p.rewards.time)
+            r_goal=p.rewards.goal, r_person=p.rewards.person_goal, r_t=p.rewards.time, dt_s=p.dt,
+            linger_steps=hm.linger / p.dt, pause_steps=hm.drop_pause / p.dt)
 
     # -- state helpers ---------------------------------------------------------------------
     def arm_position(self, states):
@@ -518,17 +535,25 @@ class HrcModel:
         The arm reaches its first can after t0 steps (the unobstructed roadmap time) and each
         further can at least min_goal_gap steps later; time and brake penalties are dropped.
         Valid as an upper bound, unlike the paper's single-can gamma^t R_goal, because it
-        counts every can the robot could still take.
+        counts every can the robot could still take. With a reward for the people's cans,
+        each person may also take a can from the next step on and one every
+        person_gap_steps after it: the bound is the n best of all those takes, n the cans left.
         """
         remaining = self.remaining(states)
         n_rem = remaining.sum(axis=1)
         steps = np.where(remaining, self.steps_to_goals(states), np.inf).min(axis=1)
         steps = np.where(np.isfinite(steps), np.maximum(steps, 1), 0)
         g = self.discount
-        gap = self.min_goal_gap_steps
         i = np.arange(self.n_cans)[None, :]
-        terms = np.where(i < n_rem[:, None], g ** (steps[:, None] - 1 + i * gap), 0.0)
-        return self.p.rewards.goal * terms.sum(axis=1)
+        arm = self.p.rewards.goal * g ** (steps[:, None] - 1 + i * self.min_goal_gap_steps)
+        if self.p.rewards.person_goal > 0 and self.n_humans:
+            person = self.p.rewards.person_goal * g ** (i * self.person_gap_steps[:, None])
+            takes = np.concatenate([arm, np.broadcast_to(person.reshape(1, -1),
+                                                         (len(states), person.size))], axis=1)
+            takes = -np.sort(-takes, axis=1)[:, :self.n_cans]
+        else:
+            takes = arm
+        return np.where(i < n_rem[:, None], takes, 0.0).sum(axis=1)
 
     def leaf_lower_bound(self, states):
         """The rollout policy's plan value (race_value), less the danger the leaf is already in.
@@ -567,6 +592,14 @@ class HrcModel:
         reaching = ((states[:, self._phase_cols].reshape(k, self.n_humans) == int(Phase.REACH))
                     & (goals >= 0))
         hands = np.ascontiguousarray(states[:, self._hand_cols].reshape(k, self.n_humans, 3))
+        if self.p.rewards.person_goal > 0:
+            return kernels.team_value(
+                self.arrival_steps(states), np.ascontiguousarray(self.remaining(states)),
+                states[:, self.layout.HEADING].astype(np.int64), goals,
+                states[:, self._phase_cols].astype(np.int64).reshape(k, self.n_humans),
+                np.ascontiguousarray(states[:, self._phase_cols + 1]).reshape(k, self.n_humans),
+                hands, self.rm.goal_points, self.goal_to_goal_steps, self.dropoffs,
+                self._reach_steps, self._race_params)
         return kernels.race_value(
             self.arrival_steps(states), np.ascontiguousarray(self.remaining(states)),
             states[:, self.layout.HEADING].astype(np.int64), goals, reaching, hands,

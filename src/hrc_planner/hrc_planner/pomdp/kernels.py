@@ -53,6 +53,7 @@ STEP_PARAMS = np.dtype([
     ("max_hops", np.int64),             # roadmap hops per step at most
     ("home_action", np.int64),          # the retreat action (-1: none)
     ("r_goal", np.float64),
+    ("r_person", np.float64),           # a can a person takes (the team's progress)
     ("r_obs", np.float64),
     ("r_hum", np.float64),
     ("r_sb", np.float64),
@@ -94,7 +95,11 @@ RACE_PARAMS = np.dtype([
     ("hold_steps", np.float64),     # steps a lost race keeps the arm waiting after the hand's arrival
     ("discount", np.float64),
     ("r_goal", np.float64),
+    ("r_person", np.float64),       # a can a person takes
     ("r_t", np.float64),
+    ("dt_s", np.float64),           # s, control step
+    ("linger_steps", np.float64),   # steps a hand rests at its can
+    ("pause_steps", np.float64),    # steps it rests at its drop-off
 ], align=True)
 
 
@@ -320,6 +325,116 @@ def race_value(steps, remaining, heading, goals, reaching, hands, goal_points, g
             for g in range(n_cans):
                 row[g] = t + goal_to_goal[nxt, g] if left[g] else np.inf
         out[i] = value + time_reward * (1.0 - discount ** clock) / (1.0 - discount)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_points,
+               goal_to_goal, dropoffs, reach_steps, params):
+    """Value of clearing the table together, per row (HrcModel.race_value has the rules).
+
+    As race_value, but for the team's reward: every can counts, whoever takes it, and the
+    time runs until the table is clear. The arm's plan (nearest can first, the heading first
+    with commit_heading) and the people's takes are merged in time order. A person takes
+    their goal on arrival unless the arm took it first; then they reach again from where
+    they are, for the cans left. After a take a person is back at a can every cycle (linger,
+    carry to the drop-off, pause, reach: 2 reach_steps[h] of walking) and takes the can the
+    arm's plan would come to last. A can a person takes while the arm heads for it keeps the
+    arm there until the hand has carried it off (hold_steps), as in race_value.
+
+    phases, timers (K, H): each hand's Phase and phase timer (s); dropoffs (H, 3);
+    reach_steps (H,): mean steps from the drop-off to a can.
+    """
+    prm = params[0]
+    commit, d_g, stride, hold_steps = prm.commit_heading, prm.d_g, prm.stride, prm.hold_steps
+    discount, r_arm, r_person, r_t = prm.discount, prm.r_goal, prm.r_person, prm.r_t
+    dt_linger, dt_pause = prm.linger_steps, prm.pause_steps
+    k, n_cans = steps.shape
+    n_hands = goals.shape[1]
+    out = np.empty(k)
+    row = np.empty(n_cans)
+    left = np.empty(n_cans, dtype=np.bool_)
+    take_at = np.empty(n_hands)       # a person's next take (steps from now)
+    take_can = np.empty(n_hands, dtype=np.int64)   # ... of this can (-1: any)
+    for i in range(k):
+        n_left = 0
+        for g in range(n_cans):
+            left[g] = remaining[i, g]
+            row[g] = steps[i, g] if left[g] else np.inf
+            n_left += left[g]
+        for h in range(n_hands):
+            phase = phases[i, h]
+            g = goals[i, h]
+            hx, hy, hz = hands[i, h, 0], hands[i, h, 1], hands[i, h, 2]
+            ddx, ddy, ddz = dropoffs[h, 0] - hx, dropoffs[h, 1] - hy, dropoffs[h, 2] - hz
+            carry = math.sqrt(ddx * ddx + ddy * ddy + ddz * ddz) / stride
+            take_can[h] = -1
+            if phase == Phase.REACH and 0 <= g < n_cans and left[g]:
+                dx = goal_points[g, 0] - hx
+                dy = goal_points[g, 1] - hy
+                dz = goal_points[g, 2] - hz
+                take_at[h] = max(math.ceil(max(math.sqrt(dx * dx + dy * dy + dz * dz) - d_g, 0.0)
+                                           / stride), 1.0)
+                take_can[h] = g
+            elif phase == Phase.GRASP:
+                take_at[h] = timers[i, h] / prm.dt_s + carry + dt_pause + reach_steps[h]
+            elif phase == Phase.CARRY:
+                take_at[h] = carry + dt_pause + reach_steps[h]
+            elif phase == Phase.IDLE:
+                take_at[h] = max(timers[i, h], 0.0) / prm.dt_s + reach_steps[h]
+            else:
+                take_at[h] = reach_steps[h]
+        value = 0.0
+        clock = 0.0
+        first = True
+        for _ in range(n_left):
+            nxt = -1
+            if first and commit and 0 <= heading[i] < n_cans and math.isfinite(row[heading[i]]):
+                nxt = heading[i]
+            else:
+                for g in range(n_cans):
+                    if math.isfinite(row[g]) and (nxt < 0 or row[g] < row[nxt]):
+                        nxt = g
+            ta = row[nxt] if nxt >= 0 else np.inf
+            hp = -1
+            for h in range(n_hands):
+                if hp < 0 or take_at[h] < take_at[hp]:
+                    hp = h
+            tp = take_at[hp] if hp >= 0 else np.inf
+            if not (math.isfinite(ta) or math.isfinite(tp)):
+                break
+            if ta <= tp:
+                first = False
+                value += r_arm * discount ** max(ta - 1.0, 0.0)
+                left[nxt] = False
+                clock = max(clock, ta)
+                for h in range(n_hands):
+                    if take_can[h] == nxt:    # taken from under the hand: it reaches again
+                        take_at[h] = ta + reach_steps[h]
+                        take_can[h] = -1
+                for g in range(n_cans):
+                    row[g] = ta + goal_to_goal[nxt, g] if left[g] else np.inf
+            else:
+                c = take_can[hp]
+                if c < 0 or not left[c]:
+                    c = -1
+                    for g in range(n_cans):     # the can the arm would come to last
+                        if left[g] and (c < 0 or row[g] > row[c]):
+                            c = g
+                value += r_person * discount ** max(tp - 1.0, 0.0)
+                left[c] = False
+                clock = max(clock, tp)
+                take_at[hp] = tp + dt_linger + dt_pause + 2.0 * reach_steps[hp]
+                take_can[hp] = -1
+                if c == nxt and math.isfinite(ta):
+                    # the arm was on its way: it waits until the hand has carried the can off
+                    t = max(ta, tp + hold_steps)
+                    first = False
+                    for g in range(n_cans):
+                        row[g] = t + goal_to_goal[c, g] if left[g] else np.inf
+                else:
+                    row[c] = np.inf
+        out[i] = value + r_t * (1.0 - discount ** clock) / (1.0 - discount)
     return out
 
 
@@ -698,8 +813,16 @@ def _step(states, actions, noise, picks, cols_rec, hands, params, *tables):
         reward += r_arm
         for g in range(n_cans):     # the cans this move took, before the hands move
             took[g] = states[i, cans0 + g] > 0.5 and x[cans0 + g] < 0.5
+        r_person = 0.0
         if n_hands:
+            before = 0
+            for g in range(n_cans):
+                before += x[cans0 + g] > 0.5
             _step_hands(x, noise[i], picks[i], cols, hands, tb, prm)
+            for g in range(n_cans):     # the cans the hands took this step
+                before -= x[cans0 + g] > 0.5
+            r_person = prm.r_person * before
+            reward += r_person
             clear = _clearance(x, cols, hands, sphere_c, sphere_r, prm.hand_radius)
             now = _clearance(states[i], cols, hands, sphere_c, sphere_r, prm.hand_radius)
             approach = moved and clear < prm.d_far and (prm.shield_relative or clear < now)
@@ -740,7 +863,7 @@ def _step(states, actions, noise, picks, cols_rec, hands, params, *tables):
                     block = _cannot_stop(x, scratch, cols, hands, tb, prm)
                 if block:
                     x[:] = braked
-                    reward = prm.r_t + prm.r_sb + r_sub
+                    reward = prm.r_t + prm.r_sb + r_sub + r_person
                     moved = sub_moved
                     clear = braked_clear
                     blocked[i] = True
