@@ -31,8 +31,7 @@ def test_each_algorithm_clears_the_default_table(algorithm):
     r = run_episode(EpisodeConfig(algorithm=algorithm, seed=3, **FAST))
     assert r.done, r.as_dict()
     assert sum(r.cans_by_agent.values()) == 6
-    if algorithm != "predict_then_act":   # it may brake the whole episode: the paper's weakness
-        assert r.cans_by_agent["robot"] >= 1
+    assert r.cans_by_agent["robot"] >= 1
     assert r.decisions == len(r.decision_times_s) > 0
 
 

@@ -396,26 +396,35 @@ class PredictThenActPlanner(Planner):
         if not np.any(inp.remaining):
             return self.brake(inp.q, t0, "no cans left")
         blocked, predicted = self._blocked_nodes(inp)
-        u = uvs[0] if uvs[2] < 0.5 else uvs[1]
-        blocked[u] = False
+        # The arm is on edge u -> v (a fraction s along it): a path may start at either end,
+        # at the cost of the way there, so that a replanned path does not turn the arm back
+        # to the node it left.
+        u, v, s = uvs
+        ends = [u] if u == v else [u, v]
+        lead = [0.0] if u == v else [s * m.rm.edge_length(u, v), (1.0 - s) * m.rm.edge_length(u, v)]
+        blocked[ends] = False
         keep = ~blocked
         w, ind, ptr = self.csr
         mask = keep[ind] & keep[self.row_of]
         pruned = csr_matrix((w[mask], (self.row_of[mask], ind[mask])), shape=(self.n, self.n))
-        dist, pred = dijkstra(pruned, indices=u, return_predecessors=True)
+        dist, pred = dijkstra(pruned, indices=ends, return_predecessors=True)
+        dist = dist + np.asarray(lead)[:, None]
+        goal_nodes = m.rm.goal_nodes[:m.n_cans]
         candidates = [c for c in range(m.n_cans)
-                      if inp.remaining[c] and c not in predicted and np.isfinite(dist[m.rm.goal_nodes[c]])]
+                      if inp.remaining[c] and c not in predicted
+                      and np.isfinite(dist[:, goal_nodes[c]].min())]
         if not candidates:
             _, x = self.particles(inp, 1, np.random.default_rng(0),
                                   [np.asarray(inp.remaining, float)] * m.n_humans)
             d = self.finish(m.brake_action, x[0], inp.q, t0)
             d.stats["reason"] = "no free path"
             return d
-        c = min(candidates, key=lambda c: dist[m.rm.goal_nodes[c]])
-        # Path u -> goal node of c; waypoints at the speed limit along it.
-        path = [int(m.rm.goal_nodes[c])]
-        while path[-1] != u:
-            path.append(int(pred[path[-1]]))
+        c = min(candidates, key=lambda c: dist[:, goal_nodes[c]].min())
+        e = int(np.argmin(dist[:, goal_nodes[c]]))
+        # Path from that end to the goal node of c; way points at the speed limit along it.
+        path = [int(goal_nodes[c])]
+        while path[-1] != ends[e]:
+            path.append(int(pred[e, path[-1]]))
         path = path[::-1]
         pts, times = self._follow(np.asarray(inp.q, float), inp.qdot, path)
         return Decision(int(c), "move_to_goal", int(c), pts, times, time.perf_counter() - t0,
