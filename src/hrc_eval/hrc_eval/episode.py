@@ -239,9 +239,10 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
             t = world.elapsed
             if k % human_every == 0:          # the human node's tick: move, publish the hand
                 arm = watcher.look(world.joint_positions, t) if watcher is not None else None
-                for hid, p in humans.step(human_dt, world.remaining, arm).items():
+                for m, (hid, p) in zip(humans, humans.step(human_dt, world.remaining, arm).items()):
                     world.set_hand(hid, p, stamp=t)
                     loop.on_hand(hid, p, "world", t, t)
+                    loop.on_true_goal(hid, m.goal_id or m.carrying)   # /<h>/true_goal
                     beliefs.update(hid, t, p)
                     publish_belief(hid, t)
             if plan and k % control_every == 0:   # the planner node's control timer

@@ -151,3 +151,22 @@ def test_the_arm_speed_while_moving_is_reported_as_a_fraction_of_the_limit():
     r = run_episode(EpisodeConfig(algorithm="greedy", seed=0, human={"start_delay": 3600.0}))
     assert r.done and r.cans_by_agent["robot"] == 6
     assert 0.0 < r.arm_speed_fraction_p50 <= r.arm_speed_fraction_p90 <= 1.0 + 1e-9
+
+
+def test_the_oracle_is_told_each_persons_true_goal(monkeypatch):
+    """As the human node's /<h>/true_goal tells the oracle node: every decision the oracle
+    makes while the person reaches knows the can they reach for."""
+    from hrc_planner.pomdp import planners
+
+    seen = []
+    decide = planners.DespotPlanner.decide
+
+    def spy(self, inp):
+        seen.append(list(inp.true_goals))
+        return decide(self, inp)
+
+    monkeypatch.setattr(planners.DespotPlanner, "decide", spy)
+    r = run_episode(EpisodeConfig(algorithm="oracle", seed=3, **FAST))
+    assert r.done and seen
+    known = [g for goals in seen for g in goals if g >= 0]
+    assert len(known) > len(seen) // 2, seen
