@@ -27,8 +27,8 @@ import numpy as np
 # request-to-command latency of the shipped 12-trial DESPOT on the 2-core development
 # machine, 38-49 ms); the runner delays a search's command by it, as the graph does.
 SEARCH_DELAY_S = 0.04
-SEARCHING = ("despot", "oracle")
-ALGORITHMS_HEADLESS = ("despot", "predict_then_act", "greedy", "oracle", "none")
+SEARCHING = ("despot", "oracle", "clairvoyant")
+ALGORITHMS_HEADLESS = ("despot", "predict_then_act", "greedy", "oracle", "clairvoyant", "none")
 
 def _pairs(changes) -> tuple:
     """(name, value) pairs, sorted by name, from a mapping or pairs: hashable and ordered."""
@@ -172,6 +172,20 @@ def build_episode_stack(cfg: EpisodeConfig):
                        roadmap=setup.roadmap, arrays=setup.arrays, warm_up=False)
 
 
+def people_future(humans, remaining, goal_index, human_dt: float, every: int, steps: int):
+    """(H, steps + 1, 7) what the clairvoyant planner is told (HrcModel.set_replay): each
+    person now and at each of the next `steps` control steps (`every` human steps apart),
+    from HumanModel.preview: as they will move if the arm keeps out of their way."""
+    rows = []
+    for m in humans:
+        now = [(m.position, m.goal_id or m.carrying, m.phase, m.pause_left, "")]
+        pts = now + [(p.position, p.goal_id, p.phase, p.timer, p.taken)
+                     for p in m.preview(human_dt, steps * every, remaining, every)]
+        rows.append([[*pos, goal_index.get(g, -1), phase, timer, goal_index.get(taken, -1)]
+                     for pos, g, phase, timer, taken in pts])
+    return np.asarray(rows, dtype=np.float64).reshape(len(rows), steps + 1, 7)
+
+
 def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     """Run one seeded episode to completion (or max_time_s); deterministic for a trial budget."""
     from hrc_belief.goal_inference import HumanBeliefs
@@ -230,6 +244,7 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
     target = -1
     delay_steps = max(0, int(round(cfg.delay_s() / dt)))
     plan = cfg.algorithm != "none"   # none: no planner, the arm holds its pose (run_stack's none)
+    clairvoyant = cfg.algorithm == "clairvoyant"
     pending = None          # (step at which the search returns, request, decision)
     speed_fractions = []
     v_limit = np.asarray(world.velocity_limits, float)
@@ -248,6 +263,10 @@ def run_episode(cfg: EpisodeConfig) -> EpisodeResult:
             if plan and k % control_every == 0:   # the planner node's control timer
                 out = loop.step(t)
                 if isinstance(out, PlanRequest):
+                    if clairvoyant:
+                        out.input.future = people_future(
+                            humans, world.remaining, loop.goal_index, human_dt,
+                            max(1, control_every // human_every), stack.config.search_depth)
                     pending = (k + delay_steps, out, stack.planner.decide(out.input))
                 else:
                     send(out)

@@ -8,8 +8,8 @@ scenario:
 
 algorithm:
   type: str
-  description: the decision maker (oracle reads /<human>/true_goal)
-  choices: [despot, predict_then_act, greedy, oracle]
+  description: the decision maker (oracle reads /<human>/true_goal; clairvoyant is for the headless runner only)
+  choices: [despot, predict_then_act, greedy, oracle, clairvoyant]
 
 control_period_s:
   type: float

@@ -20,6 +20,8 @@ NODE = "planner"
 SPEC = load_spec(spec_path(PACKAGE, NODE, __file__))   # config/planner.spec.yaml
 PARAMS = {p.name: p for p in SPEC}
 ALGORITHMS = PARAMS["algorithm"].choices
+# Planners that need what only a simulation knows (the people's future): not for the node.
+HEADLESS_ONLY = ("clairvoyant",)
 
 
 def config_path():

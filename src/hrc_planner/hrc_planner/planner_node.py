@@ -34,7 +34,8 @@ from hrc_common.params import declare, help_text
 from hrc_common.qos import reliable, sensor_data
 from hrc_common.ready import ReadyAnnouncer
 from hrc_planner import inputs
-from hrc_planner.config import SPEC, PlannerConfig, build_stack, config_path, defaults
+from hrc_planner.config import (HEADLESS_ONLY, SPEC, PlannerConfig, build_stack, config_path,
+                                 defaults)
 from hrc_planner.control_loop import Command, ControlLoop, PlanRequest
 from hrc_planner.decision_worker import make_decider
 
@@ -64,6 +65,10 @@ class PlannerNode(Node):
             cfg = self.cfg = PlannerConfig(values)
         except ValueError as err:
             raise UsageError(str(err)) from err
+        if cfg.algorithm in HEADLESS_ONLY:
+            raise UsageError(f"algorithm {cfg.algorithm!r} plans from the simulated people's "
+                             f"future and runs only headless (run_experiments --algorithms "
+                             f"{cfg.algorithm})")
         log = self.get_logger()
         log.info(f"loading scenario {cfg.scenario!r} and its roadmap")
         # The search has a planner of its own; the control loop needs only its inputs.

@@ -513,7 +513,8 @@ def test_the_team_value_counts_the_cans_the_person_takes_after_the_arm_runs_out(
                            np.zeros((1, 1), np.int64), np.full((1, 1), int(Phase.REACH)),
                            np.zeros((1, 1)), x[:, m.layout.hand(0)].reshape(k, 1, 3),
                            m.rm.goal_points, m.goal_to_goal_steps, m.dropoffs,
-                           m._reach_steps, m._race_params)
+                           m._reach_steps, m._race_params, np.zeros((1, 0)),
+                           np.zeros((1, 0), np.int64), np.zeros(1))
     assert v[0] > 0.5 * m.p.rewards.person_goal * m.discount ** 40
 
 

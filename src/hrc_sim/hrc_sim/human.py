@@ -14,6 +14,7 @@ Several hands are several models with seeds derived from one episode seed.
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field, replace
 from typing import Iterable, Mapping, Sequence
@@ -101,6 +102,16 @@ def derive_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([int(seed), 0x48616E64, int(index)]).generate_state(1)[0])
 
 
+@dataclass(frozen=True)
+class PreviewPoint:
+    """A person's state at one step of HumanModel.preview."""
+    position: np.ndarray    # (3,) hand point
+    goal_id: str            # the can reached for or carried ("" none)
+    phase: int              # REACH, GRASP, CARRY or IDLE
+    timer: float            # s left of the current pause (GRASP, IDLE)
+    taken: str              # the can grasped since the previous point ("" none)
+
+
 class HumanModel:
     """One hand. Call `step(dt, remaining_ids, arm)` at any fixed or varying dt.
 
@@ -155,6 +166,11 @@ class HumanModel:
     @property
     def phase_name(self) -> str:
         return PHASE_NAMES[self.phase]
+
+    @property
+    def pause_left(self) -> float:
+        """Seconds left of the current rest (at the can, at the drop-off), 0 otherwise."""
+        return max(self._timer, 0.0) if self.phase in (GRASP, IDLE) else 0.0
 
     def step(self, dt: float, remaining_ids: Iterable[str],
              arm: ArmView | None = None) -> np.ndarray:
@@ -250,6 +266,27 @@ class HumanModel:
                 self._to_idle(p.drop_pause)
             return budget
         raise AssertionError(f"unknown phase {self.phase}")
+
+    def preview(self, dt: float, steps: int, remaining_ids: Iterable[str],
+                every: int = 1) -> list["PreviewPoint"]:
+        """This person's next `steps` steps of dt if the arm kept out of their way: a copy of
+        them (random streams included, so the same noise and choices) stepped with the cans
+        given, less the ones they take. One PreviewPoint per `every` steps. What a clairvoyant
+        planner is told; exact for an oblivious person until the arm takes a can."""
+        m = copy.deepcopy(self)
+        remaining = [r for r in remaining_ids if r in m.goals]
+        out, taken = [], ""
+        for k in range(int(steps)):
+            held = m.carrying
+            m.step(dt, remaining)
+            if m.carrying and m.carrying != held:
+                taken = m.carrying
+                remaining = [r for r in remaining if r != taken]
+            if (k + 1) % every == 0:
+                out.append(PreviewPoint(m.position.copy(), m.goal_id or m.carrying, m.phase,
+                                        m.pause_left, taken))
+                taken = ""
+        return out
 
     def alone(self) -> "HumanModel":
         """A fresh copy of this person (same seed and parameters) who ignores any arm."""

@@ -355,7 +355,9 @@ class HrcModel:
             nodes=rm.nodes, vmax=rm.vmax, dist=rm.dist, next_hop=rm.next_hop,
             goal_nodes=rm.goal_nodes, node_goal=rm.node_goal, ee=rm.ee, sphere_c=rm.sphere_c,
             sphere_r=rm.sphere_r, clearance=rm.clearance, goal_points=rm.goal_points,
-            dropoffs=self.dropoffs, obs_mult=self._obs_mult)
+            dropoffs=self.dropoffs, obs_mult=self._obs_mult,
+            replay=np.zeros((self.n_humans, 0, 7)))
+        self.set_replay(None)
         self._step_params = self._kernel_step_params()
         self._race_params = self._kernel_race_params()
 
@@ -386,6 +388,25 @@ class HrcModel:
             stride=hm.speed * p.dt, hold_steps=hold_steps, discount=self.discount,
             r_goal=p.rewards.goal, r_person=p.rewards.person_goal, r_t=p.rewards.time, dt_s=p.dt,
             linger_steps=hm.linger / p.dt, pause_steps=hm.drop_pause / p.dt)
+
+    def set_replay(self, replay) -> None:
+        """The people's known future for the searches that follow, or None (the model's
+        people). replay (H, R, 7): per control step from now (row 0: now) the hand point,
+        goal, phase, timer and the can taken in the step that ended there (-1: none); the
+        step then replays it (kernels._replay_hands) and the leaf value takes the cans at
+        the recorded steps (kernels.team_value)."""
+        h = self.n_humans
+        replay = np.zeros((h, 0, 7)) if replay is None else np.ascontiguousarray(replay, dtype=np.float64)
+        if replay.ndim != 3 or replay.shape[0] != h or replay.shape[2] != 7:
+            raise ValueError(f"replay must be (humans={h}, steps, 7), got {replay.shape}")
+        self._tables = self._tables._replace(replay=replay)
+        takes = [np.flatnonzero(replay[i, :, 6] >= 0) for i in range(h)]
+        m = max([len(t) for t in takes], default=0)
+        self._sched_t = np.full((h, m), np.inf)
+        self._sched_can = np.full((h, m), -1, dtype=np.int64)
+        for i, t in enumerate(takes):
+            self._sched_t[i, :len(t)] = t
+            self._sched_can[i, :len(t)] = replay[i, t, 6].astype(np.int64)
 
     # -- state helpers ---------------------------------------------------------------------
     def arm_position(self, states):
@@ -599,7 +620,8 @@ class HrcModel:
                 states[:, self._phase_cols].astype(np.int64).reshape(k, self.n_humans),
                 np.ascontiguousarray(states[:, self._phase_cols + 1]).reshape(k, self.n_humans),
                 hands, self.rm.goal_points, self.goal_to_goal_steps, self.dropoffs,
-                self._reach_steps, self._race_params)
+                self._reach_steps, self._race_params, self._sched_t, self._sched_can,
+                np.ascontiguousarray(states[:, self.layout.step_col]))
         return kernels.race_value(
             self.arrival_steps(states), np.ascontiguousarray(self.remaining(states)),
             states[:, self.layout.HEADING].astype(np.int64), goals, reaching, hands,

@@ -130,6 +130,10 @@ class StepTables(NamedTuple):
     goal_points: np.ndarray  # (G, 3) each can's grasp point
     dropoffs: np.ndarray     # (H, 3) each hand's drop-off
     obs_mult: np.ndarray     # (3 + 3H + G,) int64 multipliers of the observation hash
+    # (H, R, 7) the people's known future, R control steps from the search's root (R = 0:
+    # none, the hands follow the model): per step x, y, z, goal, phase, timer and the can
+    # taken in the step that ended there (-1: none); see _replay_hands
+    replay: np.ndarray
 
 
 @njit(cache=True, nogil=True)
@@ -330,7 +334,7 @@ def race_value(steps, remaining, heading, goals, reaching, hands, goal_points, g
 
 @njit(cache=True, nogil=True)
 def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_points,
-               goal_to_goal, dropoffs, reach_steps, params):
+               goal_to_goal, dropoffs, reach_steps, params, sched_t, sched_can, row_step):
     """Value of clearing the table together, per row (HrcModel.race_value has the rules).
 
     As race_value, but for the team's reward: every can counts, whoever takes it, and the
@@ -343,7 +347,10 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
     arm there until the hand has carried it off (hold_steps), as in race_value.
 
     phases, timers (K, H): each hand's Phase and phase timer (s); dropoffs (H, 3);
-    reach_steps (H,): mean steps from the drop-off to a can.
+    reach_steps (H,): mean steps from the drop-off to a can. sched_t, sched_can (H, M): a known
+    future's takes (the step from the search's root, inf past the last; the can), row_step
+    (K,): each row's step from the root: a person takes the scheduled cans at the scheduled
+    steps, and is modelled as above after the last or once the arm took one of them.
     """
     prm = params[0]
     commit, d_g, stride, hold_steps = prm.commit_heading, prm.d_g, prm.stride, prm.hold_steps
@@ -356,6 +363,8 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
     left = np.empty(n_cans, dtype=np.bool_)
     take_at = np.empty(n_hands)       # a person's next take (steps from now)
     take_can = np.empty(n_hands, dtype=np.int64)   # ... of this can (-1: any)
+    nxt_sched = np.empty(n_hands, dtype=np.int64)  # the next scheduled take (M: none)
+    n_sched = sched_t.shape[1]
     for i in range(k):
         n_left = 0
         for g in range(n_cans):
@@ -384,6 +393,15 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
                 take_at[h] = max(timers[i, h], 0.0) / prm.dt_s + reach_steps[h]
             else:
                 take_at[h] = reach_steps[h]
+            nxt_sched[h] = n_sched
+            for j in range(n_sched):
+                c = sched_can[h, j]
+                if math.isfinite(sched_t[h, j]) and sched_t[h, j] > row_step[i] and c >= 0 \
+                        and left[c]:
+                    nxt_sched[h] = j
+                    take_at[h] = sched_t[h, j] - row_step[i]
+                    take_can[h] = sched_can[h, j]
+                    break
         value = 0.0
         clock = 0.0
         first = True
@@ -412,6 +430,7 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
                     if take_can[h] == nxt:    # taken from under the hand: it reaches again
                         take_at[h] = ta + reach_steps[h]
                         take_can[h] = -1
+                        nxt_sched[h] = n_sched
                 for g in range(n_cans):
                     row[g] = ta + goal_to_goal[nxt, g] if left[g] else np.inf
             else:
@@ -426,6 +445,14 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
                 clock = max(clock, tp)
                 take_at[hp] = tp + dt_linger + dt_pause + 2.0 * reach_steps[hp]
                 take_can[hp] = -1
+                j = nxt_sched[hp] + 1
+                while j < n_sched and not (sched_can[hp, j] >= 0 and left[sched_can[hp, j]]
+                                           and sched_t[hp, j] - row_step[i] > tp):
+                    j += 1
+                nxt_sched[hp] = j
+                if j < n_sched and math.isfinite(sched_t[hp, j]):
+                    take_at[hp] = sched_t[hp, j] - row_step[i]
+                    take_can[hp] = sched_can[hp, j]
                 if c == nxt and math.isfinite(ta):
                     # the arm was on its way: it waits until the hand has carried the can off
                     t = max(ta, tp + hold_steps)
@@ -645,6 +672,25 @@ def _step_hands(x, noise, picks, cols, hands, tb, prm):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _replay_hands(x, cols, hands, replay, t):
+    """Every hand of state row x at step t of the known future (`StepTables.replay`): the
+    recorded hand point, goal, phase and timer, and the can taken in that step, if it is
+    still on the table. Past the recording the hands stand at its last point."""
+    cans0 = cols.cans0
+    last = replay.shape[1] - 1
+    for h in range(hands.shape[0]):
+        c = hands[h]
+        r = replay[h, min(t, last)]
+        x[c], x[c + 1], x[c + 2] = r[0], r[1], r[2]
+        x[c + 3] = r[3]
+        x[c + 4] = r[4]
+        x[c + 5] = r[5]
+        g = int(r[6])
+        if t <= last and g >= 0 and x[cans0 + g] > 0.5:
+            x[cans0 + g] = 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _observe(x, cols, hands, ee, obs_mult, grid):
     """Observation code of state row x: the end-effector and hand cells on the grid and the
     remaining cans, hashed with obs_mult (int64 arithmetic wraps: a multiplicative hash)."""
@@ -818,7 +864,10 @@ def _step(states, actions, noise, picks, cols_rec, hands, params, *tables):
             before = 0
             for g in range(n_cans):
                 before += x[cans0 + g] > 0.5
-            _step_hands(x, noise[i], picks[i], cols, hands, tb, prm)
+            if tb.replay.shape[1] > 0:
+                _replay_hands(x, cols, hands, tb.replay, int(states[i, cols.step]) + 1)
+            else:
+                _step_hands(x, noise[i], picks[i], cols, hands, tb, prm)
             for g in range(n_cans):     # the cans the hands took this step
                 before -= x[cans0 + g] > 0.5
             r_person = prm.r_person * before

@@ -20,7 +20,7 @@ from hrc_planner.despot.solver import Despot, DespotConfig
 from hrc_planner.pomdp import kernels
 from hrc_planner.pomdp.hrc_model import HrcModel, Phase
 
-ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle")
+ALGORITHMS = ("despot", "predict_then_act", "greedy", "oracle", "clairvoyant")
 
 
 @dataclass
@@ -32,6 +32,8 @@ class PlannerInput:
     true_goals: list | None = None     # per human: can index (oracle only)
     qdot: np.ndarray | None = None     # (6,) measured joint velocities (None: at rest)
     hand_velocities: list | None = None  # per human: (3,) m/s from the last hand points
+    # (H, R, 7) each person's next R control steps (clairvoyant only; HrcModel.set_replay)
+    future: np.ndarray | None = None
 
 
 @dataclass
@@ -341,6 +343,27 @@ class DespotPlanner(Planner):
         return action
 
 
+class ClairvoyantPlanner(DespotPlanner):
+    """DESPOT told every person's future: the bound of perfect prediction (the oracle knows
+    only the current goals). The search replays `PlannerInput.future` (HrcModel.set_replay:
+    the people's motion and takes in the tree, their scheduled takes in the leaf value);
+    the headless runner fills it from the simulated people (hrc_sim's HumanModel.preview),
+    so there is no live counterpart."""
+
+    def __init__(self, model, indptr, indices, **kw):
+        super().__init__(model, indptr, indices, oracle=True, **kw)
+        self.name = "clairvoyant"
+
+    def decide(self, inp: PlannerInput) -> Decision:
+        if inp.future is None:
+            return self.brake(inp.q, time.perf_counter(), "no future given")
+        self.model.set_replay(inp.future)
+        try:
+            return super().decide(inp)
+        finally:
+            self.model.set_replay(None)
+
+
 class GreedyPlanner(Planner):
     """The rollout policy alone: nearest can along the roadmap, stop while a hand is near."""
 
@@ -459,4 +482,6 @@ def make_planner(algorithm: str, model: HrcModel, roadmap, **kw) -> Planner:
         return GreedyPlanner(*args)
     if algorithm == "predict_then_act":
         return PredictThenActPlanner(*args, roadmap.weights)
+    if algorithm == "clairvoyant":
+        return ClairvoyantPlanner(*args, **kw)
     return DespotPlanner(*args, oracle=(algorithm == "oracle"), **kw)
