@@ -108,6 +108,11 @@ def test_planner_rejects_an_unknown_algorithm(ros_graph):
     assert g.wait_until(lambda: not p.alive(), 30)
     assert p.popen.returncode == 2          # a usage error: the parameter and its choices
     assert "algorithm='magic'" in p.output() and "despot" in p.output()
+    # the clairvoyant plans from the simulated people's future: headless only
+    c = g.start("clairvoyant", [g.exe("hrc_planner", "planner"), "--ros-args", "-p",
+                                "algorithm:=clairvoyant"])
+    assert g.wait_until(lambda: not c.alive(), 30)
+    assert c.popen.returncode == 2 and "headless" in c.output()
 
 
 @pytest.mark.realtime

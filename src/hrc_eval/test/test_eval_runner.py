@@ -1,6 +1,7 @@
 """The headless experiment runner: deterministic for a seed, every algorithm clears the table."""
 import json
 
+import numpy as np
 import pytest
 
 from hrc_eval.episode import EpisodeConfig, run_episode
@@ -26,7 +27,8 @@ def test_same_seed_same_episode():
     assert c.completion_time_s != d.completion_time_s or c.cans_by_agent != d.cans_by_agent
 
 
-@pytest.mark.parametrize("algorithm", ["despot", "predict_then_act", "greedy", "oracle"])
+@pytest.mark.parametrize("algorithm", ["despot", "predict_then_act", "greedy", "oracle",
+                                       "clairvoyant"])
 def test_each_algorithm_clears_the_default_table(algorithm):
     r = run_episode(EpisodeConfig(algorithm=algorithm, seed=3, **FAST))
     assert r.done, r.as_dict()
@@ -170,3 +172,29 @@ def test_the_oracle_is_told_each_persons_true_goal(monkeypatch):
     assert r.done and seen
     known = [g for goals in seen for g in goals if g >= 0]
     assert len(known) > len(seen) // 2, seen
+
+
+def test_the_clairvoyant_is_told_the_people_s_future_as_they_then_move(monkeypatch):
+    """Each decision's future (people_future) starts where the person is and, for the
+    oblivious default person, its next step is where the person is one control step later
+    unless the arm took a can in between."""
+    from hrc_planner.pomdp import planners
+
+    futures, hands = [], []
+    decide = planners.ClairvoyantPlanner.decide
+
+    def spy(self, inp):
+        futures.append(inp.future.copy())
+        hands.append(np.asarray(inp.hands[0], float))
+        return decide(self, inp)
+
+    monkeypatch.setattr(planners.ClairvoyantPlanner, "decide", spy)
+    r = run_episode(EpisodeConfig(algorithm="clairvoyant", seed=3, **FAST))
+    assert r.done and len(futures) > 10
+    assert all(f.shape == (1, 21, 7) for f in futures)      # search_depth 20 + now
+    assert all(np.allclose(f[0, 0, :3], h) for f, h in zip(futures, hands))
+    # one control step on, the person is where the previous future said (decisions are one
+    # control step apart while the loop plans every step)
+    agree = [np.allclose(a[0, 1, :3], b[0, 0, :3], atol=1e-9)
+             for a, b in zip(futures, futures[1:])]
+    assert sum(agree) > 0.8 * len(agree)

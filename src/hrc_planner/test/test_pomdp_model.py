@@ -537,3 +537,51 @@ def test_the_upper_bound_holds_when_the_person_clears_the_table():
     # ... and the bound is that of the person's takes, not of the arm's alone
     arm_only = team(0.0, humans=((0.8, 0.3, 0.9),), dropoffs=((0.8, 0.5, 0.9),))
     assert np.all(ub > arm_only.upper_bound(x) + 1.0)
+
+
+# -- a known future (HrcModel.set_replay): the clairvoyant planner's model ------------------
+def scripted_future(m, steps=30, take_at=5, can=0):
+    """The hand walks from (0.8, 0.3) to can 0 at x = 0.8 and takes it at step take_at."""
+    fut = np.zeros((1, steps + 1, 7))
+    y = np.linspace(0.3, 0.0, take_at + 1)
+    fut[0, :, 0], fut[0, :, 2] = 0.8, 0.9
+    fut[0, :take_at + 1, 1] = y
+    fut[0, :, 3] = can
+    fut[0, :, 4] = np.where(np.arange(steps + 1) < take_at, int(Phase.REACH), int(Phase.CARRY))
+    fut[0, :, 6] = -1
+    fut[0, take_at, 6] = can
+    return fut
+
+
+def test_a_known_future_moves_the_hands_and_takes_its_cans_in_the_search():
+    m = team(humans=((0.8, 0.3, 0.9),), dropoffs=((0.8, 1.0, 0.9),))
+    fut = scripted_future(m)
+    m.set_replay(fut)
+    x = particles(m, n=3, node=0, hand=(0.8, 0.3, 0.9), goal=1)
+    for k in range(1, 7):
+        x, r, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+        assert np.allclose(x[:, m.layout.hand(0)], fut[0, k, :3])
+        assert np.all(x[:, m.layout.goal(0)] == 0)
+        took = k == 5
+        assert np.all(m.remaining(x)[:, 0] == (not took if k <= 5 else False))
+        assert np.allclose(r, m.p.rewards.time + m.p.rewards.brake
+                           + (m.p.rewards.person_goal if took else 0.0))
+    m.set_replay(None)     # the model's people again: the hand walks on from where it is
+    y, _, _, _ = m.step(x, m.brake_action, np.full(len(x), 0.5))
+    assert not np.allclose(y[:, m.layout.hand(0)], fut[0, 7, :3])
+
+
+def test_the_leaf_value_takes_the_known_futures_cans_when_they_are_taken():
+    """A slow arm (120 steps from can 0) leaves it to the person: the sooner they take it,
+    the more it is worth."""
+    m = team(humans=((0.8, 0.3, 0.9),), dropoffs=((0.8, 1.0, 0.9),), vmax=0.05)
+    x = particles(m, n=1, node=7, hand=(0.8, 0.3, 0.9), goal=0)
+    x[:, m.layout.cans0 + 1] = 0.0            # only can 0 is left
+    soon, late = scripted_future(m, take_at=3), scripted_future(m, take_at=25)
+    m.set_replay(soon)
+    v_soon = m.race_value(x)
+    m.set_replay(late)
+    v_late = m.race_value(x)
+    assert np.all(v_soon > v_late + 10.0)
+    with pytest.raises(ValueError):
+        m.set_replay(np.zeros((2, 5, 7)))     # one person in this model

@@ -279,9 +279,10 @@ class HumanModel:
         for k in range(int(steps)):
             held = m.carrying
             m.step(dt, remaining)
+            if m.phase == REACH and m.goal_id in remaining and m._within_grasp():
+                remaining.remove(m.goal_id)   # as the world does: the can goes to this hand
             if m.carrying and m.carrying != held:
                 taken = m.carrying
-                remaining = [r for r in remaining if r != taken]
             if (k + 1) % every == 0:
                 out.append(PreviewPoint(m.position.copy(), m.goal_id or m.carrying, m.phase,
                                         m.pause_left, taken))

@@ -153,3 +153,23 @@ def test_bad_geometry_and_dt_are_rejected():
 def test_derived_seeds_differ_per_hand_and_are_stable():
     assert derive_seed(0, 0) == derive_seed(0, 0)
     assert len({derive_seed(0, i) for i in range(4)} | {derive_seed(1, 0)}) == 5
+
+
+@pytest.mark.parametrize("motion", ["straight", "minjerk"])
+def test_preview_is_the_persons_own_future_and_leaves_them_unchanged(motion):
+    """What a clairvoyant planner is told: the same noise and choices as the person then
+    makes with the table as it is (its own takes removed), one point per `every` steps."""
+    m = HumanModel("h", START, DROP, GOALS, HumanParams(noise=0.01, motion=motion), seed=5)
+    m.step(0.3, list(GOALS))
+    ahead = m.preview(0.02, 300, list(GOALS), every=5)
+    assert len(ahead) == 60
+    trace, _ = simulate(m, list(GOALS), dt=0.02, t_max=300 * 0.02 - 1e-9)
+    assert [p.phase for p in ahead] == [trace[5 * k + 4][2] for k in range(60)]
+    assert all(np.allclose(p.position, trace[5 * k + 4][1], atol=1e-12) for k, p in enumerate(ahead))
+    taken = [p.taken for p in ahead if p.taken]
+    assert taken and taken[0] in GOALS and len(set(taken)) == len(taken)
+    # previewing did not move the person or draw from their random streams
+    twin = HumanModel("h", START, DROP, GOALS, HumanParams(noise=0.01, motion=motion), seed=5)
+    twin.step(0.3, list(GOALS))
+    assert np.allclose(twin.preview(0.02, 300, list(GOALS), every=5)[-1].position,
+                       ahead[-1].position, atol=1e-12)
