@@ -203,8 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="run_experiments",
         description="Run seeded headless episodes (world, human, belief and planner cores, no DDS) "
                     "for several algorithms and write DIR/results.json, a table and plots.")
-    ap.add_argument("--algorithms", default="despot,predict_then_act,greedy,oracle",
-                    help="comma-separated, from: " + ", ".join(ALGORITHMS))
+    ap.add_argument("--algorithms", default="despot,predict_then_act,greedy,oracle,clairvoyant",
+                    help="comma-separated, from: " + ", ".join(ALGORITHMS) + " (oracle: told "
+                         "the true goals; clairvoyant: told the people's future)")
     ap.add_argument("--scenario", default="default", help="scenario name or YAML path")
     ap.add_argument("--episodes", type=int, default=20, help="episodes per algorithm")
     ap.add_argument("--seed", type=int, default=0, help="root seed (episode seeds derive from it)")
@@ -236,7 +237,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="any other parameter of config/planner.yaml, e.g. -P num_particles=300")
     ap.add_argument("--decision-delay", type=float, default=None,
                     help="s from a control step to its command taking effect (default: as the "
-                         "live node, 0.04 s for DESPOT and the oracle, 0 for the baselines)")
+                         "live node, 0.04 s for the searches (DESPOT, oracle, clairvoyant), 0 for the "
+                         "baselines)")
     ap.add_argument("--max-time", type=float, default=EpisodeConfig.max_time_s,
                     help="episode time limit in simulated seconds")
     ap.add_argument("--human-speed", "--hand-speed", dest="human_speed", type=float, default=None,
