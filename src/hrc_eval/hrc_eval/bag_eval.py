@@ -208,6 +208,7 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
     belief = belief_quality(dec, humans, t0, reader.end_ns or t0, series)
 
     duration = ((reader.end_ns or t0) - t0) * 1e-9
+    costs = person_costs(dec.get("/diagnostics", []))
     result = {
         "config": {"algorithm": algorithm, "scenario": scen_name, "bag": str(path)},
         "done": bool(done), "completion_time_s": completion, "cans_by_agent": cans_by_agent,
@@ -215,6 +216,7 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
         "separation_violations": len(violations), "min_separation_m": min_sep,
         "brakes": brakes, "conflicts": conflicts, "decisions": len(decision_times),
         "decision_times_s": decision_times, "events": ev_list, "wall_time_s": duration,
+        **costs,
     }
     metrics = dict(aggregate([result])[algorithm])
     metrics.update({
@@ -230,8 +232,37 @@ def evaluate_bag(path: str | Path, scenario: str | None = None) -> Evaluation:
         "decision_time_max_s": float(np.max(decision_times)) if decision_times else None,
         "message_counts": {t.name: t.count for t in reader.topics.values()},
     })
+    if not costs:    # no human node diagnostics in the bag: what the person lost is unknown
+        metrics.update({k: None for k in metrics if k.startswith("human_")})
     return Evaluation(str(path), reader.truncated, list(reader.errors), missing, result, metrics,
                       belief, series, notes)
+
+
+PERSON_COSTS = {"lost_s": "human_lost_s", "waited_s": "human_waited_s",
+                "slowed_s": "human_slowed_s", "rechosen": "human_rechosen",
+                "avoided": "human_avoided"}
+
+
+def person_costs(diagnostics: list) -> dict:
+    """What the robot cost the people, summed over them, as the runner's EpisodeResult names
+    it (human_lost_s, ...): from the human node's last /diagnostics (`<h>.lost_s`, ...);
+    {} when the bag holds none."""
+    last = None
+    for _, arr in diagnostics:
+        for st in arr.status:
+            if st.name == "hrc_sim/human":
+                last = {kv.key: kv.value for kv in st.values}
+    if last is None:
+        return {}
+    out = {name: 0.0 for name in PERSON_COSTS.values()}
+    for key, value in last.items():
+        field = PERSON_COSTS.get(key.rsplit(".", 1)[-1]) if "." in key else None
+        if field is not None:
+            try:
+                out[field] += float(value)
+            except ValueError:
+                pass
+    return out
 
 
 def world_min_separation(diagnostics: list) -> float | None:
@@ -327,6 +358,9 @@ SUMMARY_KEYS = [
     ("brakes_mean", "brakes"), ("conflicts_mean", "conflicts"),
     ("decision_time_p50_s", "decision time p50 [s]"), ("decision_time_p99_s", "decision time p99 [s]"),
     ("belief_accuracy", "belief accuracy (most likely = true goal, during reaches)"),
+    ("human_lost_mean_s", "the person's time lost to the robot [s]"),
+    ("human_waited_mean_s", "the person's time waiting for the arm [s]"),
+    ("human_rechosen_mean", "the person's reaches re-chosen for the arm"),
 ]
 
 

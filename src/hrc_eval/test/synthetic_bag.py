@@ -107,6 +107,9 @@ class SynthBag:
 # The world's /diagnostics (ms, remaining cans, its running minimum separation), if asked for:
 # the episode ends at 2550 ms, and the later, smaller minimum is after the episode.
 WORLD_DIAGNOSTICS = [(500, 2, 0.31), (1500, 2, 0.12), (2550, 0, 0.0987), (2900, 0, 0.01)]
+# ... with the human node's, whose last says what the robot cost the person:
+PERSON_COSTS = {"lost_s": "0.42", "waited_s": "0.3", "slowed_s": "0.5", "rechosen": "1",
+                "avoided": "2"}
 
 
 def write_synthetic_bag(path: Path, topics: set[str] | None = None, chunk_size: int = 64 * 1024,
@@ -179,8 +182,12 @@ def write_synthetic_bag(path: Path, topics: set[str] | None = None, chunk_size: 
         other = mk(S, "diagnostic_msgs/msg/DiagnosticStatus", name="hrc_planner/planner",
                    values=[mk(S, "diagnostic_msgs/msg/KeyValue", key="min_separation_m", value="0.0")])
         world = mk(S, "diagnostic_msgs/msg/DiagnosticStatus", name="hrc_sim/world", values=kv)
+        lost = PERSON_COSTS if ms == WORLD_DIAGNOSTICS[-1][0] else {"lost_s": "0.1"}
+        person = mk(S, "diagnostic_msgs/msg/DiagnosticStatus", name="hrc_sim/human", values=[
+            mk(S, "diagnostic_msgs/msg/KeyValue", key=f"human.{k}", value=v)
+            for k, v in {"phase": "idle", **lost}.items()])
         events.append((ms, "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray",
-                       dict(status=[other, world])))
+                       dict(status=[other, world, person])))
     events.sort(key=lambda e: e[0])
     for ms, topic, typename, fields in events:
         put(topic, typename, ms, **fields)

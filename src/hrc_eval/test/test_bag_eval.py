@@ -60,6 +60,19 @@ def test_min_separation_is_the_worlds_own_at_the_end_of_the_episode(tmp_path):
     assert m["min_separation_from_joints_m"] == pytest.approx(expect, abs=1e-9)
 
 
+def test_what_the_robot_cost_the_person_comes_from_the_human_nodes_last_diagnostics(tmp_path):
+    from hrc_eval.bag_eval import evaluate_bag
+
+    write_synthetic_bag(tmp_path / "diag", world_diagnostics=True)
+    m = evaluate_bag(tmp_path / "diag").metrics
+    assert m["human_lost_mean_s"] == pytest.approx(0.42)
+    assert m["human_waited_mean_s"] == pytest.approx(0.3)
+    assert m["human_rechosen_mean"] == pytest.approx(1.0)
+    write_synthetic_bag(tmp_path / "none")          # no human diagnostics: not known
+    m = evaluate_bag(tmp_path / "none").metrics
+    assert m["human_lost_mean_s"] is None and m["human_rechosen_mean"] is None
+
+
 def test_metrics_have_the_runner_keys(synth):
     from hrc_eval.bag_eval import evaluate_bag
     from hrc_eval.experiments import aggregate

@@ -93,6 +93,7 @@ class HumanNode(Node):
             if self.reaction.enabled else None
         self.arm = None                 # the last ArmView (None until a good /joint_states)
         self.dt = human_step_s(p)
+        self._lost_cache: dict = {}
         self.throttle = Throttle(p["log_throttle_s"])
         self.pub_hand = {m.human_id: self.create_publisher(
             PointStamped, f"/{m.human_id}/hand", reliable(10)) for m in self.crowd}
@@ -238,14 +239,25 @@ class HumanNode(Node):
             for m in self.crowd:
                 vals[f"{m.human_id}.phase"] = m.phase_name
                 vals[f"{m.human_id}.collected"] = len(m.collected)
-                if self.watcher is not None:
-                    vals[f"{m.human_id}.waited_s"] = round(m.waited_s, 3)
-                    vals[f"{m.human_id}.rechosen"] = m.rechosen
+                # what the robot cost this person (hrc_eval's bag evaluation reads them)
+                vals[f"{m.human_id}.lost_s"] = round(self._lost(m), 3)
+                vals[f"{m.human_id}.waited_s"] = round(m.waited_s, 3)
+                vals[f"{m.human_id}.slowed_s"] = round(m.slowed_s, 3)
+                vals[f"{m.human_id}.rechosen"] = m.rechosen
+                vals[f"{m.human_id}.avoided"] = m.avoided
             st.values = key_values(vals)
             d = DiagnosticArray()
             d.header.stamp = stamp
             d.status = [st]
             self.pub_diag.publish(d)
+
+    def _lost(self, m) -> float:
+        """m.time_lost(), recomputed only when a can has reached the drop-off (it replays
+        the person alone)."""
+        key = (m.human_id, len(m.collected))
+        if self._lost_cache.get(m.human_id, (None,))[0] != key:
+            self._lost_cache[m.human_id] = (key, m.time_lost(self.dt))
+        return self._lost_cache[m.human_id][1]
 
     def shutdown(self):
         pass
