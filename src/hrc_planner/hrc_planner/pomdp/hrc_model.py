@@ -568,21 +568,11 @@ class HrcModel:
         each person may also take a can from the next step on and one every
         person_gap_steps after it: the bound is the n best of all those takes, n the cans left.
         """
-        remaining = self.remaining(states)
-        n_rem = remaining.sum(axis=1)
-        steps = np.where(remaining, self.steps_to_goals(states), np.inf).min(axis=1)
-        steps = np.where(np.isfinite(steps), np.maximum(steps, 1), 0)
-        g = self.discount
-        i = np.arange(self.n_cans)[None, :]
-        arm = self.p.rewards.goal * g ** (steps[:, None] - 1 + i * self.min_goal_gap_steps)
-        if self.p.rewards.person_goal > 0 and self.n_humans:
-            person = self.p.rewards.person_goal * g ** (i * self.person_gap_steps[:, None])
-            takes = np.concatenate([arm, np.broadcast_to(person.reshape(1, -1),
-                                                         (len(states), person.size))], axis=1)
-            takes = -np.sort(-takes, axis=1)[:, :self.n_cans]
-        else:
-            takes = arm
-        return np.where(i < n_rem[:, None], takes, 0.0).sum(axis=1)
+        return kernels.takes_upper_bound(
+            self.steps_to_goals(states), np.ascontiguousarray(self.remaining(states)),
+            float(self.min_goal_gap_steps), self.person_gap_steps.astype(np.float64),
+            self.p.rewards.goal, self.p.rewards.person_goal if self.n_humans else 0.0,
+            self.discount)
 
     def leaf_lower_bound(self, states):
         """The rollout policy's plan value (race_value), less the danger the leaf is already in.

@@ -472,6 +472,44 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
     return out
 
 
+@njit(cache=True, nogil=True)
+def takes_upper_bound(steps, remaining, gap, person_gaps, r_arm, r_person, discount):
+    """HrcModel.upper_bound per row: the n best takes, n the cans left, of the arm (its first
+    at the fewest steps to a remaining can, then one per `gap` steps: r_arm discounted) and
+    of each person h (from the next step, one per person_gaps[h]: r_person discounted),
+    merged best first. steps (K, G): steps to each can; remaining (K, G)."""
+    k, n_cans = steps.shape
+    n_hands = person_gaps.shape[0] if r_person > 0.0 else 0
+    out = np.empty(k)
+    nxt = np.empty(n_hands, dtype=np.int64)
+    for i in range(k):
+        n_rem = 0
+        first = np.inf
+        for g in range(n_cans):
+            if remaining[i, g]:
+                n_rem += 1
+                first = min(first, steps[i, g])
+        first = max(first, 1.0) if math.isfinite(first) else 0.0
+        for h in range(n_hands):
+            nxt[h] = 0
+        a = 0
+        total = 0.0
+        for _ in range(n_rem):
+            best = r_arm * discount ** (first - 1.0 + a * gap)
+            who = -1
+            for h in range(n_hands):
+                v = r_person * discount ** (nxt[h] * person_gaps[h])
+                if v > best:
+                    best, who = v, h
+            total += best
+            if who < 0:
+                a += 1
+            else:
+                nxt[who] += 1
+        out[i] = total
+    return out
+
+
 # -- the generative model's step -------------------------------------------------------------
 # The step's helpers are inlined into it but for _move_arm, the largest, which it calls three
 # times: a call passes every array of its arguments, so _move_arm takes the six it reads.
