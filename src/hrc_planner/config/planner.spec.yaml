@@ -93,10 +93,6 @@ model_safety_margin:
   description: the model's monitor's C + Z_d + Z_r, m (the world's intrusion and uncertainties)
   range: [0.0, 1.0]
 
-model_retreat:
-  type: bool
-  description: the world's retreat trigger in the model (config/world.yaml's retreat_distance, retreat_keep_out, retreat_closing_speed) holds a move during which a hand closes on the arm
-
 max_targets:
   type: int
   description: DESPOT's tree holds the nearest this many remaining cans (by the arm's arrival time),

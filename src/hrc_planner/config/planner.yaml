@@ -27,7 +27,6 @@
     model_safety_human_speed: 2.0
     model_safety_reaction_time: 0.1
     model_safety_margin: 0.03
-    model_retreat: false      # the world's retreat trigger in the model: a move a closing hand would stop is held
     max_targets: 6            # DESPOT searches the nearest this many cans (+ heading, retreat, brake); 0: all
     discount: 0.98
     r_goal: 100.0

@@ -115,8 +115,7 @@ def model_params(cfg: PlannerConfig, scenario):
                         time=cfg.r_t),
         human=HumanMotion(speed=cfg.model_human_speed, noise=cfg.model_human_noise),
         ssm=cfg.model_safety_layer, ssm_human_speed=cfg.model_safety_human_speed,
-        ssm_reaction_time=cfg.model_safety_reaction_time, ssm_margin=cfg.model_safety_margin,
-        retreat=cfg.model_retreat)
+        ssm_reaction_time=cfg.model_safety_reaction_time, ssm_margin=cfg.model_safety_margin)
 
 
 def build_stack(cfg: PlannerConfig, *, scenario=None, robot=None, roadmap=None, arrays=None,

@@ -92,12 +92,6 @@ class ModelParams:
     ssm_reaction_time: float = 0.1
     ssm_margin: float = 0.03
     ssm_ramp_s: float = 0.01
-    # The world's evasive retreat (hrc_sim.retreat) in the model: a move during which a hand
-    # closes on the arm within retreat_distance (or that ends within retreat_keep_out) is held
-    retreat: bool = False
-    retreat_distance: float = 0.25
-    retreat_keep_out: float = 0.10
-    retreat_closing_speed: float = 0.05
     rewards: Rewards = field(default_factory=Rewards)
     human: HumanMotion = field(default_factory=HumanMotion)
 
@@ -382,8 +376,6 @@ class HrcModel:
             shield_relative=rules.shield_relative, shield_band_escape=rules.shield_band_escape,
             shield_stopping=rules.shield_stopping, ssm=p.ssm, ssm_k=p.ssm_human_speed,
             ssm_tr=p.ssm_reaction_time, ssm_z=p.ssm_margin, ssm_tj=p.ssm_ramp_s,
-            retreat_hold=p.retreat, retreat_d=p.retreat_distance,
-            retreat_keep_out=p.retreat_keep_out, retreat_closing=p.retreat_closing_speed,
             ssm_ts1=1.0 / max(self.rm.path_accel, 1e-9))
 
     def _kernel_race_params(self) -> np.ndarray:

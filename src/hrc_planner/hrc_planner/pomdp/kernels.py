@@ -85,13 +85,6 @@ STEP_PARAMS = np.dtype([
     ("ssm_z", np.float64),              # m, C + Z_d + Z_r
     ("ssm_tj", np.float64),             # s, the jerk ramps' delay T_j
     ("ssm_ts1", np.float64),            # s, stopping time from full path speed
-    # The world's evasive retreat (hrc_sim.retreat): a move during which a hand closes on the
-    # arm within retreat_d (m) faster than retreat_closing (m/s), or ends within
-    # retreat_keep_out, is held (the world would take the arm over)
-    ("retreat_hold", np.bool_),
-    ("retreat_d", np.float64),
-    ("retreat_keep_out", np.float64),
-    ("retreat_closing", np.float64),
 ], align=True)
 
 # The scalars of race_value (from ModelParams and DecisionRules).
@@ -926,11 +919,7 @@ def _step(states, actions, noise, picks, cols_rec, hands, params, *tables):
                 f = x[cols.speed]
                 path = prm.vmax_max * prm.dt * (f * f / (2.0 * prm.dv) + f)
                 cand_stop = moved and f > 0 and clear < prm.stop_d_hum + prm.reach_per_radian * path
-            # the world's retreat: a hand closing on the moving arm within retreat_d, or
-            # within retreat_keep_out, takes the arm over; the model holds it there
-            retreat = prm.retreat_hold and moved and (clear < prm.retreat_keep_out or (
-                clear < prm.retreat_d and now - clear > prm.retreat_closing * prm.dt))
-            if approach or close or cand_stop or retreat:
+            if approach or close or cand_stop:
                 # The same step braking: the arm from where it was, the hands as they
                 # moved, the cans the move took put back.
                 scratch[:] = states[i]
@@ -959,7 +948,6 @@ def _step(states, actions, noise, picks, cols_rec, hands, params, *tables):
                 block = appr or (close_r and braked_clear > prm.contact_margin + prm.touch_margin)
                 if prm.shield_stopping and cand_stop and not block:
                     block = _cannot_stop(x, scratch, cols, hands, tb, prm)
-                block = block or retreat
                 if block:
                     x[:] = braked
                     reward = prm.r_t + prm.r_sb + r_sub + r_person
