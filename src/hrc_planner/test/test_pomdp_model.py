@@ -585,3 +585,19 @@ def test_the_leaf_value_takes_the_known_futures_cans_when_they_are_taken():
     assert np.all(v_soon > v_late + 10.0)
     with pytest.raises(ValueError):
         m.set_replay(np.zeros((2, 5, 7)))     # one person in this model
+
+
+def test_a_move_that_must_stop_to_turn_back_already_heads_for_its_target():
+    """Moving fast toward can 1, the arm must stop before it can go back to can 0: the step
+    decelerates as a brake would, but the state heads for can 0, so the leaf value tells
+    "turn back to can 0" apart from the brake and from going on."""
+    m = accel_model(xs=(0.0, 0.8, 2.0), goals=(1, 2))
+    x = particles(m, n=2, node=1)
+    for _ in range(6):                    # from can 0's node toward can 1, up to speed
+        x, _, _, _ = m.step(x, 1, np.full(2, 0.5))
+    assert x[0, m.layout.SPEED] > m.accel_per_step and x[0, m.layout.HEADING] == 1
+    back, _, _, _ = m.step(x, 0, np.full(2, 0.5))
+    brake, _, _, _ = m.step(x, m.brake_action, np.full(2, 0.5))
+    assert np.allclose(m.arm_config(back), m.arm_config(brake))   # the same deceleration
+    assert np.all(back[:, m.layout.HEADING] == 0) and np.all(brake[:, m.layout.HEADING] == 1)
+    assert not np.allclose(m.race_value(back), m.race_value(brake))

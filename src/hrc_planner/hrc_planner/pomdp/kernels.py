@@ -597,7 +597,9 @@ def _move_arm(x, goal, valid, cols, paths, prm, goal_reward, cap=1.0):
     x[cols.v] = v
     x[cols.s] = s
     x[cols.speed] = f if moved else 0.0
-    x[cols.heading] = goal if go else heading
+    # a move that must first stop to turn back heads for its target already: the leaf value
+    # then tells such moves apart by their targets instead of valuing them all as the old one
+    x[cols.heading] = goal if valid else heading
     return moved, reward
 
 
