@@ -601,3 +601,26 @@ def test_a_move_that_must_stop_to_turn_back_already_heads_for_its_target():
     assert np.allclose(m.arm_config(back), m.arm_config(brake))   # the same deceleration
     assert np.all(back[:, m.layout.HEADING] == 0) and np.all(brake[:, m.layout.HEADING] == 1)
     assert not np.allclose(m.race_value(back), m.race_value(brake))
+
+
+def test_past_its_first_takes_the_team_value_counts_the_rest_at_the_teams_rate():
+    """On a table of 11 cans, following every take one by one (exact) and following 8 and
+    counting the rest at the team's mean rate agree to a few per cent; the cut is what
+    keeps a leaf's cost from growing with the table."""
+    from hrc_planner.pomdp.hrc_model import TEAM_EVENTS
+    rm = line_roadmap(n=12, goals=tuple(range(1, 12)))
+    m = HrcModel(rm, [(0.5, 1.0, 0.9)], [(0.5, 1.5, 0.9)], ModelParams())
+    assert m.n_cans > TEAM_EVENTS
+    x = particles(m, n=4, node=0, hand=(0.5, 1.0, 0.9), goal=5)
+    cut = m.race_value(x)
+    exact_params = m._race_params.copy()
+    exact_params["max_events"] = 1000
+    k = len(x)
+    exact = kernels.team_value(
+        m.arrival_steps(x), m.remaining(x), x[:, m.layout.HEADING].astype(np.int64),
+        x[:, [m.layout.goal(0)]].astype(np.int64), x[:, [m.layout.phase(0)]].astype(np.int64),
+        x[:, [m.layout.timer(0)]], x[:, m.layout.hand(0)].reshape(k, 1, 3), m.rm.goal_points,
+        m.goal_to_goal_steps, m.dropoffs, m._reach_steps, exact_params, m._sched_t,
+        m._sched_can, x[:, m.layout.step_col])
+    assert not np.allclose(cut, exact)
+    assert np.allclose(cut, exact, rtol=0.05)

@@ -38,6 +38,9 @@ MAX_HOPS = 8
 # Uniforms per hand and step drawn from a scenario's random number: 6 for the hand's noise
 # (3 Box-Muller pairs), 1 for a new goal, 1 unused.
 DRAWS_PER_HAND = 8
+# Takes the team value follows one by one before it counts the rest at the team's mean rate:
+# more than the default table's cans, and a cost per leaf that does not grow with the table.
+TEAM_EVENTS = 8
 # Seed of the observation hash's multipliers: fixed, so a state's code is the same in every run.
 OBS_HASH_SEED = 0x0B5
 
@@ -338,6 +341,14 @@ class HrcModel:
         walk = np.maximum(2.0 * near - self.p.d_g - hm.dropoff_tolerance - 0.05, 0.0)
         self.person_gap_steps = np.maximum(1, np.floor(
             (hm.linger + hm.drop_pause) / self.p.dt + walk / (hm.speed * self.p.dt))).astype(np.int64)
+        # The team value's tail: the arm's median steps between two cans and each person's
+        # cycle (linger, pause, to the drop-off and back), taking cans together.
+        arm_gap = float(np.median(finite)) / self.p.dt if finite.size else 1.0
+        cycle = (hm.linger + hm.drop_pause) / self.p.dt + 2.0 * (
+            np.linalg.norm(roadmap.goal_points[None, :, :] - self.dropoffs[:, None, :], axis=2)
+            .mean(axis=1) / (hm.speed * self.p.dt)) if self.n_cans else np.zeros(0)
+        rate = 1.0 / max(arm_gap, 1.0) + float(np.sum(1.0 / np.maximum(cycle, 1.0)))
+        self._tail_gap = 1.0 / rate
         # Mean steps from a drop-off to a can (the team value's people).
         far = (np.linalg.norm(roadmap.goal_points[None, :, :] - self.dropoffs[:, None, :],
                               axis=2).mean(axis=1) if self.n_cans else np.zeros(len(self.dropoffs)))
@@ -387,7 +398,8 @@ class HrcModel:
             kernels.RACE_PARAMS, commit_heading=self.rules.commit_heading, d_g=p.d_g,
             stride=hm.speed * p.dt, hold_steps=hold_steps, discount=self.discount,
             r_goal=p.rewards.goal, r_person=p.rewards.person_goal, r_t=p.rewards.time, dt_s=p.dt,
-            linger_steps=hm.linger / p.dt, pause_steps=hm.drop_pause / p.dt)
+            linger_steps=hm.linger / p.dt, pause_steps=hm.drop_pause / p.dt,
+            max_events=TEAM_EVENTS, tail_gap=self._tail_gap)
 
     def set_replay(self, replay) -> None:
         """The people's known future for the searches that follow, or None (the model's

@@ -98,6 +98,8 @@ RACE_PARAMS = np.dtype([
     ("r_person", np.float64),       # a can a person takes
     ("r_t", np.float64),
     ("dt_s", np.float64),           # s, control step
+    ("max_events", np.int64),       # team_value follows this many takes one by one ...
+    ("tail_gap", np.float64),       # ... and the rest at one per this many steps
     ("linger_steps", np.float64),   # steps a hand rests at its can
     ("pause_steps", np.float64),    # steps it rests at its drop-off
 ], align=True)
@@ -344,7 +346,8 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
     they are, for the cans left. After a take a person is back at a can every cycle (linger,
     carry to the drop-off, pause, reach: 2 reach_steps[h] of walking) and takes the can the
     arm's plan would come to last. A can a person takes while the arm heads for it keeps the
-    arm there until the hand has carried it off (hold_steps), as in race_value.
+    arm there until the hand has carried it off (hold_steps), as in race_value. After
+    max_events takes the rest go one per tail_gap steps (the arm and the people together).
 
     phases, timers (K, H): each hand's Phase and phase timer (s); dropoffs (H, 3);
     reach_steps (H,): mean steps from the drop-off to a can. sched_t, sched_can (H, M): a known
@@ -405,7 +408,11 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
         value = 0.0
         clock = 0.0
         first = True
+        events = 0
         for _ in range(n_left):
+            if events >= prm.max_events:
+                break
+            events += 1
             nxt = -1
             if first and commit and 0 <= heading[i] < n_cans and math.isfinite(row[heading[i]]):
                 nxt = heading[i]
@@ -461,6 +468,13 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
                         row[g] = t + goal_to_goal[c, g] if left[g] else np.inf
                 else:
                     row[c] = np.inf
+        rest = n_left - events
+        if rest > 0:
+            # past max_events the cans go at the team's mean rate, one per tail_gap steps
+            first = max(clock, 1.0)
+            q = discount ** prm.tail_gap
+            value += r_arm * discount ** (first - 1.0) * q * (1.0 - q ** rest) / (1.0 - q)
+            clock = first + rest * prm.tail_gap
         out[i] = value + r_t * (1.0 - discount ** clock) / (1.0 - discount)
     return out
 
