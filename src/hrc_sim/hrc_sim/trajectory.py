@@ -213,6 +213,7 @@ class Tracker:
         self._plan_scale = 1.0
         self._velocity = np.zeros_like(self.q)
         self.fallbacks = 0            # 6-DOF profiles that could not be time-synchronised
+        self.boundary_retries = 0     # Ruckig inputs solved again off a profile boundary (_solve)
 
     # -- commands -----------------------------------------------------------------------------
     def start(self, traj: Trajectory) -> None:
@@ -407,7 +408,7 @@ class Tracker:
         if min_duration:
             inp.minimum_duration = float(min_duration)
         traj = ruckig.Trajectory(1)
-        self._otg[1].calculate(inp, traj)
+        self._solve(1, inp, traj)
         return _Plan(traj, origin=self.q.copy(), direction=u.copy())
 
     def _joint_input(self, sigma: float):
@@ -420,18 +421,30 @@ class Tracker:
         inp.max_jerk = self.j_max.tolist()
         return inp
 
+    def _solve(self, dofs: int, inp, traj):
+        """Ruckig's calculate; where it fails on an input at the exact boundary between two
+        profile shapes (Ruckig 0.19 raises there, e.g. a rest-to-rest distance of exactly
+        2 a^3 / j^2), again with the jerk limits a relative 1e-9 lower, which stays within
+        the limits and off the boundary."""
+        try:
+            return self._otg[dofs].calculate(inp, traj)
+        except ruckig.RuckigError:
+            self.boundary_retries += 1
+            inp.max_jerk = [j * (1.0 - 1e-9) for j in inp.max_jerk]
+            return self._otg[dofs].calculate(inp, traj)
+
     def _calculate(self, inp, dofs: int):
         """Ruckig, time-synchronised; unsynchronised profiles where that is infeasible."""
         traj = ruckig.Trajectory(dofs)
         try:
-            result = self._otg[dofs].calculate(inp, traj)
+            result = self._solve(dofs, inp, traj)
             ok = result in (ruckig.Result.Working, ruckig.Result.Finished)
-        except RuntimeError:
+        except (RuntimeError, ruckig.RuckigError):
             ok = False
         if not ok:
             self.fallbacks += 1
             inp.synchronization = ruckig.Synchronization.No
-            self._otg[dofs].calculate(inp, traj)
+            self._solve(dofs, inp, traj)
         return traj
 
     def _joint_plan(self, p, vt, at, sigma, min_duration=None) -> _Plan:
@@ -465,7 +478,7 @@ class Tracker:
             inp.max_acceleration = [line_limits(u, self.a_max)]
             inp.max_jerk = [line_limits(u, self.j_max)]
             traj = ruckig.Trajectory(1)
-            self._otg[1].calculate(inp, traj)
+            self._solve(1, inp, traj)
             return _Plan(traj, origin=self.q.copy(), direction=u)
         inp = self._joint_input(1.0)
         inp.control_interface = ruckig.ControlInterface.Velocity
@@ -473,7 +486,7 @@ class Tracker:
         inp.target_velocity = [0.0] * self.n
         inp.target_acceleration = [0.0] * self.n
         traj = ruckig.Trajectory(self.n)
-        self._otg[self.n].calculate(inp, traj)
+        self._solve(self.n, inp, traj)
         return _Plan(traj)
 
     def _velocity_plan(self, sigma: float) -> _Plan:
@@ -485,7 +498,7 @@ class Tracker:
         inp.target_velocity = target.tolist()
         inp.target_acceleration = [0.0] * self.n
         traj = ruckig.Trajectory(self.n)
-        self._otg[self.n].calculate(inp, traj)
+        self._solve(self.n, inp, traj)
         return _Plan(traj, hold_velocity=target)
 
 

@@ -371,3 +371,31 @@ def test_hand_velocity_from_stamps_is_not_fooled_by_bunched_arrivals(scenario):
             w.set_hand("human", start + [0.02, 0, 0], stamp=10.04 if stamped else None)
             w.step()
             assert np.linalg.norm(w.hand_velocities["human"]) == pytest.approx(expect), stamped
+
+
+def test_the_tracker_plans_an_input_on_which_ruckig_raises():
+    """A rest-to-rest line recorded from a stack run, whose distance is the boundary between
+    two profile shapes (2 a^3 / j^2): Ruckig 0.19 raises on it, and the world's node died of
+    that. The tracker solves it again off the boundary, within the limits."""
+    import ruckig
+    from hrc_sim.trajectory import Tracker
+
+    def recorded():
+        inp = ruckig.InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+        inp.target_position = [0.002809925892415992]
+        inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+        inp.max_velocity, inp.max_acceleration = [7.02481473103998], [14.04962946207996]
+        inp.max_jerk = [1404.962946207996]
+        return inp
+
+    with pytest.raises(ruckig.RuckigError):
+        ruckig.Ruckig(1).calculate(recorded(), ruckig.Trajectory(1))
+    robot = RobotModel()
+    tr = Tracker(robot.home.copy(), robot.velocity_limits, robot.acceleration_limits,
+                 robot.jerk_limits, 1e-3)
+    traj = ruckig.Trajectory(1)
+    tr._solve(1, recorded(), traj)
+    assert tr.boundary_retries == 1
+    assert traj.at_time(traj.duration)[0][0] == pytest.approx(0.002809925892415992, abs=1e-12)
+    assert 0.03 < traj.duration < 0.05
