@@ -336,22 +336,20 @@ class HrcModel:
         # drop-off and the pause there, and back to the nearest can, at the model's hand speed
         # less 0.05 m for the hand's noise (for the upper bound).
         hm = self.p.human
-        near = np.linalg.norm(roadmap.goal_points[None, :, :] - self.dropoffs[:, None, :],
-                              axis=2).min(axis=1) if self.n_cans else np.zeros(len(self.dropoffs))
+        # (H, G) m from each person's drop-off to each can
+        to_cans = (np.linalg.norm(roadmap.goal_points[None, :, :] - self.dropoffs[:, None, :], axis=2)
+                   if self.n_cans else np.zeros((len(self.dropoffs), 1)))
+        near, far = to_cans.min(axis=1), to_cans.mean(axis=1)
         walk = np.maximum(2.0 * near - self.p.d_g - hm.dropoff_tolerance - 0.05, 0.0)
         self.person_gap_steps = np.maximum(1, np.floor(
             (hm.linger + hm.drop_pause) / self.p.dt + walk / (hm.speed * self.p.dt))).astype(np.int64)
         # The team value's tail: the arm's median steps between two cans and each person's
         # cycle (linger, pause, to the drop-off and back), taking cans together.
         arm_gap = float(np.median(finite)) / self.p.dt if finite.size else 1.0
-        cycle = (hm.linger + hm.drop_pause) / self.p.dt + 2.0 * (
-            np.linalg.norm(roadmap.goal_points[None, :, :] - self.dropoffs[:, None, :], axis=2)
-            .mean(axis=1) / (hm.speed * self.p.dt)) if self.n_cans else np.zeros(0)
+        cycle = (hm.linger + hm.drop_pause) / self.p.dt + 2.0 * far / (hm.speed * self.p.dt)
         rate = 1.0 / max(arm_gap, 1.0) + float(np.sum(1.0 / np.maximum(cycle, 1.0)))
         self._tail_gap = 1.0 / rate
         # Mean steps from a drop-off to a can (the team value's people).
-        far = (np.linalg.norm(roadmap.goal_points[None, :, :] - self.dropoffs[:, None, :],
-                              axis=2).mean(axis=1) if self.n_cans else np.zeros(len(self.dropoffs)))
         self._reach_steps = np.maximum(far - self.p.d_g, 0.0) / (hm.speed * self.p.dt)
         # Steps from each can's grasp node to every other can along the cached paths.
         self.goal_to_goal_steps = np.ascontiguousarray(np.ceil(gt.T / self.p.dt - 1e-9))  # [from, to]
