@@ -16,12 +16,16 @@ NODES = {   # name: (package, executable, a float parameter of it)
 }
 
 
-def call(g, srv_type, name, request, timeout=30.0):
+def call(g, srv_type, name, request, timeout=30.0, attempts=3):
+    """A service call; asked again when no answer comes (a request sent right after the
+    service was discovered can be lost on the way, seen once in a suite run)."""
     client = g.node.create_client(srv_type, name)
     assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
-    future = client.call_async(request)
-    assert g.wait_until(future.done, timeout), f"{name} did not answer"
-    return future.result()
+    for _ in range(attempts):
+        future = client.call_async(request)
+        if g.wait_until(future.done, timeout / attempts):
+            return future.result()
+    raise AssertionError(f"{name} did not answer {attempts} requests in {timeout} s")
 
 
 @pytest.mark.parametrize("node", sorted(NODES))
