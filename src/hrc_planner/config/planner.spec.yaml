@@ -78,6 +78,27 @@ model_safety_layer:
   description: DESPOT's model caps the arm's path speed as the world's speed and separation monitor
     does (kernels._ssm_cap)
 
+model_safety_leaf:
+  type: bool
+  description: DESPOT's leaf value times each leg of the arm's plan under the world's speed and
+    separation monitor, against where the people's hands will be (kernels._leg_time)
+
+model_safety_leaf_offset_m:
+  type: float
+  description: the leaf's monitor stops the arm at this tool-hand distance, m (scale = (d - offset)
+    / slope; scripts/fit_monitor_leaf.py fits both to the world)
+  range: [0.0, 2.0]
+
+model_safety_leaf_slope_m:
+  type: float
+  description: metres of tool-hand distance per unit of the leaf's speed scale
+  range: [0.01, 10.0]
+
+model_safety_leaf_floor:
+  type: float
+  description: the smallest speed scale the leaf times a leg at (the arm creeps or waits)
+  range: [0.01, 1.0]
+
 model_safety_human_speed:
   type: float
   description: the model's monitor's hand approach speed K, m/s (the world's safety_human_speed)

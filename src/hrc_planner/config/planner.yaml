@@ -24,6 +24,10 @@
     # the world's speed and separation monitor in the model (its values: config/world.yaml's
     # safety_human_speed, safety_reaction_time, safety_intrusion + both uncertainties)
     model_safety_layer: false
+    model_safety_leaf: false
+    model_safety_leaf_offset_m: 0.2
+    model_safety_leaf_slope_m: 0.8
+    model_safety_leaf_floor: 0.1
     model_safety_human_speed: 2.0
     model_safety_reaction_time: 0.1
     model_safety_margin: 0.03

@@ -114,7 +114,10 @@ def model_params(cfg: PlannerConfig, scenario):
         rewards=Rewards(goal=cfg.r_goal, person_goal=cfg.r_person_goal, obstacle=cfg.r_obs, human=cfg.r_hum, brake=cfg.r_sb,
                         time=cfg.r_t),
         human=HumanMotion(speed=cfg.model_human_speed, noise=cfg.model_human_noise),
-        ssm=cfg.model_safety_layer, ssm_human_speed=cfg.model_safety_human_speed,
+        ssm=cfg.model_safety_layer, ssm_leaf=cfg.model_safety_leaf,
+        ssm_leaf_offset=cfg.model_safety_leaf_offset_m, ssm_leaf_slope=cfg.model_safety_leaf_slope_m,
+        ssm_floor=cfg.model_safety_leaf_floor,
+        ssm_human_speed=cfg.model_safety_human_speed,
         ssm_reaction_time=cfg.model_safety_reaction_time, ssm_margin=cfg.model_safety_margin)
 
 

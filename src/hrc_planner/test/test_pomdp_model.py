@@ -514,7 +514,8 @@ def test_the_team_value_counts_the_cans_the_person_takes_after_the_arm_runs_out(
                            np.zeros((1, 1)), x[:, m.layout.hand(0)].reshape(k, 1, 3),
                            m.rm.goal_points, m.goal_to_goal_steps, m.dropoffs,
                            m._reach_steps, m._race_params, np.zeros((1, 0)),
-                           np.zeros((1, 0), np.int64), np.zeros(1))
+                           np.zeros((1, 0), np.int64), np.zeros(1), m.ee_position(x),
+                           np.zeros((1, 0, 7)))
     assert v[0] > 0.5 * m.p.rewards.person_goal * m.discount ** 40
 
 
@@ -621,6 +622,32 @@ def test_past_its_first_takes_the_team_value_counts_the_rest_at_the_teams_rate()
         x[:, [m.layout.goal(0)]].astype(np.int64), x[:, [m.layout.phase(0)]].astype(np.int64),
         x[:, [m.layout.timer(0)]], x[:, m.layout.hand(0)].reshape(k, 1, 3), m.rm.goal_points,
         m.goal_to_goal_steps, m.dropoffs, m._reach_steps, exact_params, m._sched_t,
-        m._sched_can, x[:, m.layout.step_col])
+        m._sched_can, x[:, m.layout.step_col], m.ee_position(x), m._tables.replay)
     assert not np.allclose(cut, exact)
     assert np.allclose(cut, exact, rtol=0.05)
+
+
+def parked(m, x, hand):
+    """Rows x with the one hand standing at `hand` (pausing, for longer than any plan)."""
+    x = x.copy()
+    x[:, m.layout.hand(0)] = hand
+    x[:, m.layout.phase(0)] = Phase.IDLE
+    x[:, m.layout.timer(0)] = 100.0
+    return x
+
+
+def test_under_the_monitor_the_team_value_times_the_arm_slower_near_a_hand():
+    # Arm at node 7 (x = 1.4), 0.6 rad from can 0 (x = 0.8) and can 1 (x = 2.0). At full speed
+    # either way ties; a person standing 0.35 m beside can 1 holds the arm back there.
+    plain = team(vmax=0.5)
+    watched = HrcModel(line_roadmap(vmax=0.5), ((0.8, 0.08, 0.9),), ((0.8, 1.0, 0.9),),
+                       ModelParams(rewards=Rewards(person_goal=100.0), ssm_leaf=True))
+    x = parked(plain, particles(plain, n=2, node=7), (2.0, 0.35, 0.9))
+    to0, to1 = x.copy(), x.copy()
+    to0[:, plain.layout.HEADING], to1[:, plain.layout.HEADING] = 0, 1
+    assert np.allclose(plain.race_value(to0), plain.race_value(to1))
+    assert np.all(watched.race_value(to0) > watched.race_value(to1) + 5.0)
+    assert np.all(watched.race_value(to1) < plain.race_value(to1) - 5.0)
+    # A hand beyond the distance at which the monitor admits full speed costs nothing.
+    far = parked(plain, to1, (2.0, 3.0, 0.9))
+    assert np.allclose(watched.race_value(far), plain.race_value(far))

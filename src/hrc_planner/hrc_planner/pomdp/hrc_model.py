@@ -91,6 +91,15 @@ class ModelParams:
     # The world's speed and separation monitor (hrc_sim.safety) in the model (kernels._ssm_cap):
     # off, or its K (m/s), T_r (s), C + Z_d + Z_r (m) and jerk-ramp delay T_j (s)
     ssm: bool = False
+    # The leaf value's arm legs under the monitor (team_value): scale = (d - offset) / slope
+    # for a tool point d from a hand's centre, at least floor. The world's median scale
+    # against that distance while the arm moves (scripts/fit_monitor_leaf.py, greedy on
+    # development seeds) fits offset 0.2 m, slope 0.8 m; the monitor's own terms at full
+    # path speed (K T_s1 = 1.0 m) are twice as steep: the arm seldom moves at full speed.
+    ssm_leaf: bool = False
+    ssm_leaf_offset: float = 0.2
+    ssm_leaf_slope: float = 0.8
+    ssm_floor: float = 0.1
     ssm_human_speed: float = 2.0
     ssm_reaction_time: float = 0.1
     ssm_margin: float = 0.03
@@ -397,7 +406,8 @@ class HrcModel:
             stride=hm.speed * p.dt, hold_steps=hold_steps, discount=self.discount,
             r_goal=p.rewards.goal, r_person=p.rewards.person_goal, r_t=p.rewards.time, dt_s=p.dt,
             linger_steps=hm.linger / p.dt, pause_steps=hm.drop_pause / p.dt,
-            max_events=TEAM_EVENTS, tail_gap=self._tail_gap)
+            max_events=TEAM_EVENTS, tail_gap=self._tail_gap, ssm=p.ssm_leaf,
+            ssm_c0=p.ssm_leaf_offset, ssm_b=p.ssm_leaf_slope, ssm_floor=p.ssm_floor)
 
     def set_replay(self, replay) -> None:
         """The people's known future for the searches that follow, or None (the model's
@@ -621,7 +631,8 @@ class HrcModel:
                 np.ascontiguousarray(states[:, self._phase_cols + 1]).reshape(k, self.n_humans),
                 hands, self.rm.goal_points, self.goal_to_goal_steps, self.dropoffs,
                 self._reach_steps, self._race_params, self._sched_t, self._sched_can,
-                np.ascontiguousarray(states[:, self.layout.step_col]))
+                np.ascontiguousarray(states[:, self.layout.step_col]),
+                np.ascontiguousarray(self.ee_position(states)), self._tables.replay)
         return kernels.race_value(
             self.arrival_steps(states), np.ascontiguousarray(self.remaining(states)),
             states[:, self.layout.HEADING].astype(np.int64), goals, reaching, hands,

@@ -102,6 +102,11 @@ RACE_PARAMS = np.dtype([
     ("tail_gap", np.float64),       # ... and the rest at one per this many steps
     ("linger_steps", np.float64),   # steps a hand rests at its can
     ("pause_steps", np.float64),    # steps it rests at its drop-off
+    # team_value's arm under the world's speed and separation monitor (off: full speed):
+    ("ssm", np.bool_),
+    ("ssm_c0", np.float64),         # m, tool-hand distance at which the monitor stops the arm
+    ("ssm_b", np.float64),          # m more per unit speed scale
+    ("ssm_floor", np.float64),      # the smallest scale a leg is timed at (the arm creeps or waits)
 ], align=True)
 
 
@@ -334,9 +339,71 @@ def race_value(steps, remaining, heading, goals, reaching, hands, goal_points, g
     return out
 
 
+
+@njit(cache=True, nogil=True, inline="always")
+def _hand_at(plan, replay, h, t, row_step, out):
+    """Hand h's point t steps from now: from the replayed future if there is one, else along
+    its plan (row of `plan`: x0, y0, z0, x1, y1, z1, t1, t2, t3 and the drop-off x, y, z: from
+    the point now to p1 by t1, held until t2, to the drop-off by t3, held there)."""
+    n_rep = replay.shape[1]
+    if n_rep > 0:
+        j = min(max(int(row_step + t + 0.5), 0), n_rep - 1)
+        for c in range(3):
+            out[c] = replay[h, j, c]
+        return
+    t1, t2, t3 = plan[6], plan[7], plan[8]
+    if t < t1:
+        f = t / t1
+        for c in range(3):
+            out[c] = plan[c] + f * (plan[3 + c] - plan[c])
+    elif t < t2:
+        for c in range(3):
+            out[c] = plan[3 + c]
+    elif t < t3:
+        f = (t - t2) / (t3 - t2)
+        for c in range(3):
+            out[c] = plan[3 + c] + f * (plan[9 + c] - plan[3 + c])
+    else:
+        for c in range(3):
+            out[c] = plan[9 + c]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _monitor_scale(px, py, pz, plans, replay, i, t, row_step, prm, hand):
+    """The speed scale the world's monitor admits for a tool at p with every hand where its
+    plan has it at step t: (distance - ssm_c0) / ssm_b, linear as the world's median scale
+    against the tool-hand distance (HrcModel's ModelParams.ssm_leaf_offset)."""
+    sig = 1.0
+    for h in range(plans.shape[1]):
+        _hand_at(plans[i, h], replay, h, t, row_step, hand)
+        dx, dy, dz = hand[0] - px, hand[1] - py, hand[2] - pz
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        s = (d - prm.ssm_c0) / max(prm.ssm_b, 1e-9)
+        if s < sig:
+            sig = s
+    return min(max(sig, prm.ssm_floor), 1.0)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _leg_time(a, b, t0, full, plans, replay, i, row_step, prm, hand):
+    """Steps of a leg from tool point a to b that takes `full` steps at full speed, starting
+    t0 steps from now, under the monitor: full times the mean of 1 / scale at the leg's start,
+    middle and end (Simpson's weights), each against the hands where their plans have them."""
+    if not prm.ssm or not math.isfinite(full) or full <= 0.0:
+        return full
+    inv = 0.0
+    for k in range(3):
+        f = 0.5 * k
+        w = 4.0 if k == 1 else 1.0
+        inv += w / _monitor_scale(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]),
+                                  a[2] + f * (b[2] - a[2]), plans, replay, i, t0 + f * full,
+                                  row_step, prm, hand)
+    return full * inv / 6.0
+
 @njit(cache=True, nogil=True)
 def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_points,
-               goal_to_goal, dropoffs, reach_steps, params, sched_t, sched_can, row_step):
+               goal_to_goal, dropoffs, reach_steps, params, sched_t, sched_can, row_step,
+               tcp, replay):
     """Value of clearing the table together, per row (HrcModel.race_value has the rules).
 
     As race_value, but for the team's reward: every can counts, whoever takes it, and the
@@ -354,6 +421,12 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
     future's takes (the step from the search's root, inf past the last; the can), row_step
     (K,): each row's step from the root: a person takes the scheduled cans at the scheduled
     steps, and is modelled as above after the last or once the arm took one of them.
+
+    With params.ssm each leg of the arm's plan (from the tool point tcp (K, 3) now or the can
+    it took last) is timed under the world's speed and separation monitor against the hands
+    where they will be (_leg_time): along their first reach, linger and carry, or replay's
+    points (H, R, 7) when the future is known. The plan goes to the can it reaches first under
+    the monitor: a can near a hand costs the time the monitor holds the arm back.
     """
     prm = params[0]
     commit, d_g, stride, hold_steps = prm.commit_heading, prm.d_g, prm.stride, prm.hold_steps
@@ -368,6 +441,9 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
     take_can = np.empty(n_hands, dtype=np.int64)   # ... of this can (-1: any)
     nxt_sched = np.empty(n_hands, dtype=np.int64)  # the next scheduled take (M: none)
     n_sched = sched_t.shape[1]
+    plans = np.zeros((k, n_hands, 12))    # each hand's path for _hand_at
+    hand = np.empty(3)
+    a_pt = np.empty(3)                    # where the arm's current leg starts
     for i in range(k):
         n_left = 0
         for g in range(n_cans):
@@ -381,6 +457,10 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
             ddx, ddy, ddz = dropoffs[h, 0] - hx, dropoffs[h, 1] - hy, dropoffs[h, 2] - hz
             carry = math.sqrt(ddx * ddx + ddy * ddy + ddz * ddz) / stride
             take_can[h] = -1
+            pl = plans[i, h]
+            pl[0], pl[1], pl[2] = hx, hy, hz
+            pl[3], pl[4], pl[5] = hx, hy, hz
+            pl[9], pl[10], pl[11] = hx, hy, hz
             if phase == Phase.REACH and 0 <= g < n_cans and left[g]:
                 dx = goal_points[g, 0] - hx
                 dy = goal_points[g, 1] - hy
@@ -388,10 +468,21 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
                 take_at[h] = max(math.ceil(max(math.sqrt(dx * dx + dy * dy + dz * dz) - d_g, 0.0)
                                            / stride), 1.0)
                 take_can[h] = g
+                pl[3], pl[4], pl[5] = goal_points[g, 0], goal_points[g, 1], goal_points[g, 2]
+                ex, ey, ez = dropoffs[h, 0] - pl[3], dropoffs[h, 1] - pl[4], dropoffs[h, 2] - pl[5]
+                pl[6] = take_at[h]
+                pl[7] = pl[6] + dt_linger
+                pl[8] = pl[7] + math.sqrt(ex * ex + ey * ey + ez * ez) / stride
+                pl[9], pl[10], pl[11] = dropoffs[h, 0], dropoffs[h, 1], dropoffs[h, 2]
             elif phase == Phase.GRASP:
                 take_at[h] = timers[i, h] / prm.dt_s + carry + dt_pause + reach_steps[h]
+                pl[7] = timers[i, h] / prm.dt_s
+                pl[8] = pl[7] + carry
+                pl[9], pl[10], pl[11] = dropoffs[h, 0], dropoffs[h, 1], dropoffs[h, 2]
             elif phase == Phase.CARRY:
                 take_at[h] = carry + dt_pause + reach_steps[h]
+                pl[8] = carry
+                pl[9], pl[10], pl[11] = dropoffs[h, 0], dropoffs[h, 1], dropoffs[h, 2]
             elif phase == Phase.IDLE:
                 take_at[h] = max(timers[i, h], 0.0) / prm.dt_s + reach_steps[h]
             else:
@@ -409,18 +500,30 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
         clock = 0.0
         first = True
         events = 0
+        t_free = 0.0                      # the step the arm's current leg starts
+        a_pt[0], a_pt[1], a_pt[2] = tcp[i, 0], tcp[i, 1], tcp[i, 2]
         for _ in range(n_left):
             if events >= prm.max_events:
                 break
             events += 1
             nxt = -1
+            ta = np.inf
             if first and commit and 0 <= heading[i] < n_cans and math.isfinite(row[heading[i]]):
                 nxt = heading[i]
+                ta = row[nxt]
+                if prm.ssm:
+                    ta = t_free + _leg_time(a_pt, goal_points[nxt], t_free, ta - t_free, plans,
+                                            replay, i, row_step[i], prm, hand)
             else:
                 for g in range(n_cans):
-                    if math.isfinite(row[g]) and (nxt < 0 or row[g] < row[nxt]):
-                        nxt = g
-            ta = row[nxt] if nxt >= 0 else np.inf
+                    if not math.isfinite(row[g]):
+                        continue
+                    tg = row[g]
+                    if prm.ssm:
+                        tg = t_free + _leg_time(a_pt, goal_points[g], t_free, tg - t_free, plans,
+                                                replay, i, row_step[i], prm, hand)
+                    if nxt < 0 or tg < ta:
+                        nxt, ta = g, tg
             hp = -1
             for h in range(n_hands):
                 if hp < 0 or take_at[h] < take_at[hp]:
@@ -440,6 +543,8 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
                         nxt_sched[h] = n_sched
                 for g in range(n_cans):
                     row[g] = ta + goal_to_goal[nxt, g] if left[g] else np.inf
+                t_free = ta
+                a_pt[0], a_pt[1], a_pt[2] = goal_points[nxt, 0], goal_points[nxt, 1], goal_points[nxt, 2]
             else:
                 c = take_can[hp]
                 if c < 0 or not left[c]:
@@ -466,6 +571,8 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
                     first = False
                     for g in range(n_cans):
                         row[g] = t + goal_to_goal[c, g] if left[g] else np.inf
+                    t_free = t
+                    a_pt[0], a_pt[1], a_pt[2] = goal_points[c, 0], goal_points[c, 1], goal_points[c, 2]
                 else:
                     row[c] = np.inf
         rest = n_left - events
