@@ -94,7 +94,7 @@ class ModelParams:
     # The leaf value's arm legs under the monitor (team_value): scale = (d - offset) / slope
     # for a tool point d from a hand's centre, at least floor. The world's median scale
     # against that distance while the arm moves (scripts/fit_monitor_leaf.py, greedy on
-    # development seeds) fits offset 0.2 m, slope 0.8 m; the monitor's own terms at full
+    # development seeds) is near offset 0.2 m, slope 0.8 m; the monitor's own terms at full
     # path speed (K T_s1 = 1.0 m) are twice as steep: the arm seldom moves at full speed.
     ssm_leaf: bool = False
     ssm_leaf_offset: float = 0.2
