@@ -175,9 +175,9 @@ def test_the_oracle_is_told_each_persons_true_goal(monkeypatch):
 
 
 def test_the_clairvoyant_is_told_the_people_s_future_as_they_then_move(monkeypatch):
-    """Each decision's future (people_future) starts where the person is and, for the
-    oblivious default person, its next step is where the person is one control step later
-    unless the arm took a can in between."""
+    """Each decision's future (people_future) starts where the person is and, for an
+    oblivious person, its next step is where the person is one control step later unless the
+    arm took a can in between (a reacting person's future assumes the arm keeps away)."""
     from hrc_planner.pomdp import planners
 
     futures, hands = [], []
@@ -189,7 +189,8 @@ def test_the_clairvoyant_is_told_the_people_s_future_as_they_then_move(monkeypat
         return decide(self, inp)
 
     monkeypatch.setattr(planners.ClairvoyantPlanner, "decide", spy)
-    r = run_episode(EpisodeConfig(algorithm="clairvoyant", seed=3, **FAST))
+    r = run_episode(EpisodeConfig(algorithm="clairvoyant", seed=3, **FAST).changed(
+        human={"reaction": "oblivious"}))
     assert r.done and len(futures) > 10
     assert all(f.shape == (1, 21, 7) for f in futures)      # search_depth 20 + now
     assert all(np.allclose(f[0, 0, :3], h) for f, h in zip(futures, hands))

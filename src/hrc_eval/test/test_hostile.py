@@ -19,7 +19,8 @@ def test_presets_name_human_node_parameters():
 
 
 def test_the_safety_layer_changes_the_episode_and_is_counted():
-    fast_hand = FAST.changed(algorithm="greedy", seed=4, human={"speed": 2.0},
+    # an oblivious hand: the layer's effect alone (a reacting one changes its course too)
+    fast_hand = FAST.changed(algorithm="greedy", seed=4, human={"speed": 2.0, "reaction": "oblivious"},
                              planner={"model_human_speed": 0.5})
     on = run_episode(fast_hand)
     off = run_episode(fast_hand.changed(world={"safety_enabled": False}))
