@@ -35,10 +35,16 @@ def _ms(x):
     return "-" if x is None else f"{1e3 * x:.1f}"
 
 
+def _f(x):
+    return "-" if x is None else f"{x:.2f}"
+
+
 def experiments_table(doc: dict) -> list[str]:
-    """The runner's per-algorithm table and the paired differences against greedy."""
+    """The runner's per-algorithm table and the paired differences against greedy; the
+    person's columns are '-' in runs that predate them."""
     head = ("algorithm", "time [s]", "robot cans", "contacts", "sep. viol.", "min sep [m]",
-            "brakes", "conflicts", "dec p50 [ms]", "dec p99 [ms]", "retreats")
+            "brakes", "conflicts", "dec p50 [ms]", "dec p99 [ms]", "retreats", "person lost [s]",
+            "person waited [s]", "re-chosen")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for alg, a in doc["algorithms"].items():
         lines.append("| " + " | ".join([
@@ -48,7 +54,11 @@ def experiments_table(doc: dict) -> list[str]:
             "-" if a["min_separation_m"] is None else f"{a['min_separation_m']:.3f}",
             f"{a['brakes_mean']:.1f}", f"{a['conflicts_mean']:.2f}",
             _ms(a["decision_time_p50_s"]), _ms(a["decision_time_p99_s"]),
-            f"{a.get('retreats_mean', 0.0):.1f}"]) + " |")
+            f"{a.get('retreats_mean', 0.0):.1f}", _f(a.get("human_lost_mean_s")),
+            _f(a.get("human_waited_mean_s")), _f(a.get("human_rechosen_mean"))]) + " |")
+    if doc.get("reaction"):
+        lines.insert(0, f"Person: `{doc.get('human', 'nominal')}` hand, `{doc['reaction']}` "
+                        "reaction to the arm.\n")
     paired = doc.get("paired") or {}
     if paired:
         lines.append("")

@@ -180,6 +180,32 @@ model_human_noise:
   description: hand noise in the planner's model of the human, m/sqrt(s)
   range: [0.0, 1.0]
 
+model_human_reaction:
+  type: bool
+  description: the model's hands react to the arm's tool point as hrc_sim's person does (slow near
+    a moving arm, wait while it is at their can; kernels._reaction_factor)
+
+model_human_slow_distance_m:
+  type: float
+  description: the model's hand slows within this distance of a moving tool, and waits for a tool at
+    its can from this near it, m (the human's reaction_slow_distance_m)
+  range: [0.0, 5.0]
+
+model_human_stop_distance_m:
+  type: float
+  description: the model's hand stops within this distance of a moving tool, m
+  range: [0.0, 5.0]
+
+model_human_min_speed_factor:
+  type: float
+  description: the model's hand's speed fraction just outside model_human_stop_distance_m
+  range: [0.01, 1.0]
+
+model_human_target_clear_m:
+  type: float
+  description: the model's hand waits while the tool is this near its can, m
+  range: [0.0, 5.0]
+
 hand_timeout_s:
   type: float
   description: 'brake when no valid hand point arrived for this long, s (0: off)'

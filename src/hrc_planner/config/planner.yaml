@@ -44,6 +44,11 @@
     # The planner's model of the hand (hrc_sim's nominal human).
     model_human_speed: 0.5
     model_human_noise: 0.01
+    model_human_reaction: true         # the model's hands react as the default person (hrc_sim typical)
+    model_human_slow_distance_m: 0.45
+    model_human_stop_distance_m: 0.20
+    model_human_min_speed_factor: 0.4
+    model_human_target_clear_m: 0.25
     # Watchdogs (brake on stale input). The human publishes hand points at 50 Hz and the
     # belief tracker a belief per hand point: 0.1 s is 5 missed messages and leaves time to
     # stop within 0.3 s of a source dying when the arm is slow (from full speed the

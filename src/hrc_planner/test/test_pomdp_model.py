@@ -32,6 +32,9 @@ def line_roadmap(n=11, spacing=0.2, goals=(4, 10), vmax=np.pi, xs=None, amax=Non
 
 
 def model(humans=((5.0, 5.0, 0.9),), dropoffs=((5.0, 6.0, 0.9),), rules=DecisionRules(), **kw):
+    """The line model; its hands ignore the arm unless `human` says otherwise (the tests of
+    the arm's rules place hands by hand)."""
+    kw.setdefault("human", HumanMotion(reaction=False))
     return HrcModel(line_roadmap(), humans, dropoffs, ModelParams(**kw), rules=rules)
 
 
@@ -267,7 +270,8 @@ def slow_model(rules=DecisionRules(), **kw):
     rm = RoadmapArrays(base.nodes, base.ee, base.dist, base.next_hop, base.goal_nodes,
                        base.goal_points, base.vmax, base.cap_a, base.cap_b, base.cap_r,
                        base.clearance, acceleration_limits=base.vmax)
-    return HrcModel(rm, ((5.0, 5.0, 0.9),), ((5.0, 6.0, 0.9),), ModelParams(), rules=rules)
+    return HrcModel(rm, ((5.0, 5.0, 0.9),), ((5.0, 6.0, 0.9),),
+                    ModelParams(human=HumanMotion(reaction=False)), rules=rules)
 
 
 def test_the_relative_shield_lets_a_standing_arm_step_aside_from_an_approaching_hand():
@@ -651,3 +655,24 @@ def test_under_the_monitor_the_team_value_times_the_arm_slower_near_a_hand():
     # A hand beyond the distance at which the monitor admits full speed costs nothing.
     far = parked(plain, to1, (2.0, 3.0, 0.9))
     assert np.allclose(watched.race_value(far), plain.race_value(far))
+
+
+def test_a_reacting_hand_waits_while_the_arm_is_at_its_can_and_slows_near_a_moving_arm():
+    # Can 0's grasp point is at x = 0.8 (node 4); the hand 0.3 m from it reaches for it.
+    plain = HrcModel(line_roadmap(), ((0.8, 0.3, 0.9),), ((0.8, 1.0, 0.9),),
+                     ModelParams(rewards=Rewards(person_goal=100.0),
+                                 human=HumanMotion(noise=0.0, reaction=False)))
+    react = HrcModel(line_roadmap(), ((0.8, 0.3, 0.9),), ((0.8, 1.0, 0.9),),
+                     ModelParams(rewards=Rewards(person_goal=100.0),
+                                 human=HumanMotion(noise=0.0, reaction=True)))
+    stride = react.p.human.speed * react.p.dt
+    at_can = particles(react, n=2, node=5, hand=(0.8, 0.3, 0.9), goal=0)   # tool 0.2 m from it
+    x1, *_ = react.step(at_can, react.brake_action, np.full(2, 0.5))
+    assert np.allclose(x1[:, react.layout.hand(0)], at_can[:, react.layout.hand(0)])
+    y1, *_ = plain.step(at_can, plain.brake_action, np.full(2, 0.5))
+    assert np.allclose(at_can[:, plain.layout.hand(0)][:, 1] - y1[:, plain.layout.hand(0)][:, 1],
+                       stride, atol=0.01)
+    # The arm standing 0.6 m from the can (node 7): the hand goes on at full speed.
+    far = particles(react, n=2, node=7, hand=(0.8, 0.3, 0.9), goal=0)
+    x2, *_ = react.step(far, react.brake_action, np.full(2, 0.5))
+    assert np.allclose(np.abs(x2[:, react.layout.hand(0)][:, 1] - 0.3), stride, atol=1e-9)

@@ -66,6 +66,14 @@ class HumanMotion:
     linger: float = 0.4       # s at the can
     drop_pause: float = 0.2   # s at the drop-off
     dropoff_tolerance: float = 0.02  # m: a hand this near its drop-off is there (as hrc_sim's)
+    # The person's reaction to the arm's tool point (kernels._reaction_factor), with hrc_sim's
+    # default (`typical`) preset: slow within 0.45 m of a moving tool, to 0.4 of the speed at
+    # 0.2 m, stopped inside; wait near the can while the tool is within 0.25 m of it.
+    reaction: bool = True
+    slow_distance: float = 0.45
+    stop_distance: float = 0.20
+    min_speed_factor: float = 0.4
+    target_clear: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -394,7 +402,9 @@ class HrcModel:
             shield_relative=rules.shield_relative, shield_band_escape=rules.shield_band_escape,
             shield_stopping=rules.shield_stopping, ssm=p.ssm, ssm_k=p.ssm_human_speed,
             ssm_tr=p.ssm_reaction_time, ssm_z=p.ssm_margin, ssm_tj=p.ssm_ramp_s,
-            ssm_ts1=1.0 / max(self.rm.path_accel, 1e-9))
+            ssm_ts1=1.0 / max(self.rm.path_accel, 1e-9), react=hm.reaction,
+            react_slow=hm.slow_distance, react_stop=hm.stop_distance,
+            react_min=hm.min_speed_factor, react_clear=hm.target_clear)
 
     def _kernel_race_params(self) -> np.ndarray:
         p, hm = self.p, self.p.human

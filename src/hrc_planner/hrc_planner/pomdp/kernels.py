@@ -85,6 +85,14 @@ STEP_PARAMS = np.dtype([
     ("ssm_z", np.float64),              # m, C + Z_d + Z_r
     ("ssm_tj", np.float64),             # s, the jerk ramps' delay T_j
     ("ssm_ts1", np.float64),            # s, stopping time from full path speed
+    # The person's reaction to the arm (hrc_sim.reaction) in the model's hands, off or: the
+    # hand slows within react_slow of a moving tool (to react_min at react_stop, stops inside)
+    # and waits near its can (within react_slow) while the tool is within react_clear of it
+    ("react", np.bool_),
+    ("react_slow", np.float64),
+    ("react_stop", np.float64),
+    ("react_min", np.float64),
+    ("react_clear", np.float64),
 ], align=True)
 
 # The scalars of race_value (from ModelParams and DecisionRules).
@@ -761,18 +769,47 @@ def hand_clearance(states, cols, hands, sphere_c, sphere_r, hand_radius):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _reaction_factor(px, py, pz, tx, ty, tz, ex, ey, ez, moving, prm):
+    """The speed fraction of a hand at p reaching for its can at t with the arm's tool at e
+    (hrc_sim.human's _react_in_reach on the tool point alone): 0 while the tool is within
+    react_clear of the can and the hand within react_slow of it; for a moving tool, 0 within
+    react_stop of the hand, rising linearly from react_min there to 1 at react_slow."""
+    cx, cy, cz = tx - ex, ty - ey, tz - ez
+    hx, hy, hz = tx - px, ty - py, tz - pz
+    if math.sqrt(cx * cx + cy * cy + cz * cz) < prm.react_clear and \
+            math.sqrt(hx * hx + hy * hy + hz * hz) < prm.react_slow:
+        return 0.0
+    if not moving:
+        return 1.0
+    dx, dy, dz = px - ex, py - ey, pz - ez
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if d >= prm.react_slow:
+        return 1.0
+    if d <= prm.react_stop:
+        return 0.0
+    return prm.react_min + (1.0 - prm.react_min) * (d - prm.react_stop) / (prm.react_slow - prm.react_stop)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _step_hands(x, noise, picks, cols, hands, tb, prm):
     """Every hand of state row x, one step, in place (hrc_sim's human model).
 
     A hand reaches for its goal in a straight line at its speed (prm.stride per step) with
     the displacement noise[h], takes the can on arrival within D_g and lingers, carries it to
     its drop-off and pauses there, then picks a remaining can uniformly (with picks[h]); so
-    does a hand whose can is taken from under it.
+    does a hand whose can is taken from under it. With prm.react a reaching hand reacts to the
+    arm's tool point as hrc_sim's person does (_reaction_factor).
     """
     cans0 = cols.cans0
     n_cans = cols.n_cans
     goal_points, dropoffs = tb.goal_points, tb.dropoffs
     dt = prm.dt
+    ex = ey = ez = 0.0
+    if prm.react:
+        u, v, s = int(x[cols.u]), int(x[cols.v]), x[cols.s]
+        ex = tb.ee[u, 0] + s * (tb.ee[v, 0] - tb.ee[u, 0])
+        ey = tb.ee[u, 1] + s * (tb.ee[v, 1] - tb.ee[u, 1])
+        ez = tb.ee[u, 2] + s * (tb.ee[v, 2] - tb.ee[u, 2])
     for h in range(hands.shape[0]):
         c = hands[h]
         goal = int(x[c + 3])
@@ -806,10 +843,14 @@ def _step_hands(x, noise, picks, cols, hands, tb, prm):
         else:
             tx, ty, tz = goal_points[gi, 0], goal_points[gi, 1], goal_points[gi, 2]
         px, py, pz = x[c], x[c + 1], x[c + 2]
-        if phase == Phase.REACH or phase == Phase.CARRY:
+        factor = 1.0
+        if prm.react and phase == Phase.REACH and not no_goal:
+            factor = _reaction_factor(px, py, pz, tx, ty, tz, ex, ey, ez,
+                                      x[cols.speed] > 1e-3, prm)
+        if (phase == Phase.REACH or phase == Phase.CARRY) and factor > 0.0:
             dx, dy, dz = tx - px, ty - py, tz - pz
             dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-            stride = min(prm.stride, dist)
+            stride = min(prm.stride * factor, dist)
             norm = max(dist, 1e-12)
             px += dx / norm * stride + noise[h, 0]
             py += dy / norm * stride + noise[h, 1]
