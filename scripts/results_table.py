@@ -42,13 +42,13 @@ def _f(x):
 def experiments_table(doc: dict) -> list[str]:
     """The runner's per-algorithm table and the paired differences against greedy; the
     person's columns are '-' in runs that predate them."""
-    head = ("algorithm", "time [s]", "robot cans", "contacts", "sep. viol.", "min sep [m]",
+    head = ("algorithm", "done", "time [s]", "robot cans", "contacts", "sep. viol.", "min sep [m]",
             "brakes", "conflicts", "dec p50 [ms]", "dec p99 [ms]", "retreats", "person lost [s]",
             "person waited [s]", "re-chosen")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for alg, a in doc["algorithms"].items():
         lines.append("| " + " | ".join([
-            alg, _t(a["completion_time_mean_s"], a["completion_time_stderr_s"]),
+            alg, str(a.get("done", "-")), _t(a["completion_time_mean_s"], a["completion_time_stderr_s"]),
             f"{a['cans_by_agent_mean'].get('robot', 0):.2f}", str(a["contacts"]),
             f"{a['separation_violations_mean']:.2f}",
             "-" if a["min_separation_m"] is None else f"{a['min_separation_m']:.3f}",
