@@ -72,14 +72,15 @@ def test_the_planners_model_of_the_safety_layer_has_the_worlds_values():
         w["safety_intrusion"] + w["safety_human_uncertainty"] + w["safety_robot_uncertainty"])
 
 
-def test_the_planners_model_of_the_person_s_reaction_is_the_default_persons():
-    """config/planner.yaml's model_human_* reaction values are hrc_sim's default preset's."""
+def test_the_planners_model_of_the_person_s_reaction_is_the_typical_persons():
+    """config/planner.yaml's model_human_* reaction values are hrc_sim's typical preset's, and
+    the model's hands react exactly when the default person does."""
     from hrc_planner.config import PlannerConfig
     from hrc_sim.config import node_defaults
     from hrc_sim.reaction import reaction_params
     p = PlannerConfig.shipped()
-    r = reaction_params(node_defaults("human")["reaction"])
-    assert r.enabled
+    r = reaction_params("typical")
+    assert p.model_human_reaction == reaction_params(node_defaults("human")["reaction"]).enabled
     assert p.model_human_slow_distance_m == r.slow_distance_m
     assert p.model_human_stop_distance_m == r.stop_distance_m
     assert p.model_human_min_speed_factor == r.min_speed_factor

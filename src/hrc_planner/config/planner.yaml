@@ -44,7 +44,7 @@
     # The planner's model of the hand (hrc_sim's nominal human).
     model_human_speed: 0.5
     model_human_noise: 0.01
-    model_human_reaction: true         # the model's hands react as the default person (hrc_sim typical)
+    model_human_reaction: false        # the model's hands react as hrc_sim's typical person
     model_human_slow_distance_m: 0.45
     model_human_stop_distance_m: 0.20
     model_human_min_speed_factor: 0.4

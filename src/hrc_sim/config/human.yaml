@@ -17,7 +17,7 @@
     motion: "straight"           # reach model: straight or minjerk (curved, bell-shaped speed)
     curvature: 0.25              # minjerk: sideways bow, fraction of the reach length
     hesitate_prob: 0.0           # minjerk: probability a reach stops and doubles back
-    reaction: "typical"          # how the person reacts to the arm: typical, yielding, assertive, oblivious
+    reaction: "oblivious"        # how the person reacts to the arm: oblivious, typical, yielding, assertive
     reaction_slow_distance_m: -1.0   # the preset's values unless >= 0 (see the README)
     reaction_stop_distance_m: -1.0
     reaction_min_speed_factor: -1.0

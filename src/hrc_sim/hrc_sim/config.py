@@ -85,7 +85,7 @@ def reaction_params(p: Mapping[str, Any]) -> ReactionParams:
     overrides = {f: float(p[f"reaction_{f}"]) for f in REACTION_FIELDS
                  if float(p.get(f"reaction_{f}", -1.0)) >= 0.0}
     try:
-        return _preset(str(p.get("reaction", "typical")), **overrides)
+        return _preset(str(p.get("reaction", "oblivious")), **overrides)
     except ValueError as err:
         raise UsageError(f"human node: {err}") from None
 

@@ -66,10 +66,11 @@ class HumanMotion:
     linger: float = 0.4       # s at the can
     drop_pause: float = 0.2   # s at the drop-off
     dropoff_tolerance: float = 0.02  # m: a hand this near its drop-off is there (as hrc_sim's)
-    # The person's reaction to the arm's tool point (kernels._reaction_factor), with hrc_sim's
-    # default (`typical`) preset: slow within 0.45 m of a moving tool, to 0.4 of the speed at
-    # 0.2 m, stopped inside; wait near the can while the tool is within 0.25 m of it.
-    reaction: bool = True
+    # The person's reaction to the arm's tool point (kernels._reaction_factor), off (as the
+    # default, oblivious person) or with hrc_sim's `typical` preset: slow within 0.45 m of a
+    # moving tool, to 0.4 of the speed at 0.2 m, stopped inside; wait near the can while the
+    # tool is within 0.25 m of it.
+    reaction: bool = False
     slow_distance: float = 0.45
     stop_distance: float = 0.20
     min_speed_factor: float = 0.4
