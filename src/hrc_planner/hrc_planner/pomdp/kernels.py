@@ -347,7 +347,6 @@ def race_value(steps, remaining, heading, goals, reaching, hands, goal_points, g
     return out
 
 
-
 @njit(cache=True, nogil=True, inline="always")
 def _hand_at(plan, replay, h, t, row_step, out):
     """Hand h's point t steps from now: from the replayed future if there is one, else along
@@ -407,6 +406,7 @@ def _leg_time(a, b, t0, full, plans, replay, i, row_step, prm, hand):
                                   a[2] + f * (b[2] - a[2]), plans, replay, i, t0 + f * full,
                                   row_step, prm, hand)
     return full * inv / 6.0
+
 
 @njit(cache=True, nogil=True)
 def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_points,
