@@ -21,7 +21,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from hrc_sim.reaction import ArmView, ReactionParams, claimed, detour, speed_factor, \
+from hrc_sim.reaction import STILL_SPEED, ArmView, ReactionParams, claimed, detour, speed_factor, \
     target_blocked
 
 # Phases, numerically equal to hrc_msgs/HumanGoal's constants so nodes copy them straight.
@@ -146,6 +146,7 @@ class HumanModel:
         self.rechosen = 0             # reaches given up for another can because of the arm
         self.avoided = 0              # choices that left out a can the arm was about to take
         self._waiting = 0.0           # the current wait, s
+        self._go_ahead = False        # out of patience with a standing arm: reach past it
         self.last_drop_time = 0.0     # when the last can reached the drop-off, s
         self._segments: list = []   # minjerk: [(start, control, end, duration)], in order
         self._seg_time = 0.0
@@ -332,8 +333,15 @@ class HumanModel:
         The hand waits when the arm is in its way (within stop_distance_m), and when the arm
         is at its can while the hand is near it (within slow_distance_m). Waiting patience_s
         makes the person reconsider: with rechoose_prob they go for another can that the arm
-        is not at."""
+        is not at; if they keep their can and the arm stands still, they go ahead and reach
+        for it past the standing arm (a person does not wait for an arm that waits for them).
+        """
         r, arm = self.reaction, self._arm
+        still = float(np.linalg.norm(arm.tcp_velocity)) < STILL_SPEED
+        if not still:
+            self._go_ahead = False
+        if self._go_ahead:
+            return 1.0
         blocked = target_blocked(arm, target, r) and \
             float(np.linalg.norm(target - self.position)) < r.slow_distance_m
         f = 0.0 if blocked else self._slowing(budget, target)
@@ -346,12 +354,12 @@ class HumanModel:
         if self._waiting + 1e-9 < r.patience_s:
             return 0.0
         self._waiting = 0.0
-        if self._react_rng.random() >= r.rechoose_prob:
-            return 0.0
+        keep = self._react_rng.random() >= r.rechoose_prob
         others = [c for c in remaining
                   if c != self.goal_id and not target_blocked(arm, self.goals[c], r)]
-        if not others:
-            return 0.0
+        if keep or not others:
+            self._go_ahead = still
+            return 1.0 if still else 0.0
         self.rechosen += 1
         self._start_reach(others, exclude=None)
         return None
@@ -366,6 +374,7 @@ class HumanModel:
                 pool = mine
         self.goal_id = pool[int(self._rng.integers(len(pool)))]
         self.phase = REACH
+        self._go_ahead = False
         self._reach_origin = self.position.copy()
         self._switch_at = None
         if allow_switch and self.params.erratic_switch_prob > 0:

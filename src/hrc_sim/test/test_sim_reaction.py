@@ -75,7 +75,8 @@ def test_the_hand_waits_while_the_arm_is_at_its_can_and_then_may_pick_another():
 def test_a_patient_person_without_rechoosing_waits_until_the_arm_leaves():
     m = hand(patience_s=0.2, rechoose_prob=0.0)
     m.step(0.001, ["can_1"], FAR)
-    at_can = arm_at(np.asarray(GOALS["can_1"]) + [0.0, 0.0, 0.1])
+    # the arm at work over the can (its tool moving)
+    at_can = arm_at(np.asarray(GOALS["can_1"]) + [0.0, 0.0, 0.1], v=(0.0, 0.1, 0.0))
     run(m, at_can, ["can_1"], 300)
     assert m.phase == REACH and m.goal_id == "can_1" and m.waited_s > 2.0
     for _ in range(300):                         # the arm leaves: the hand takes its can
@@ -83,6 +84,24 @@ def test_a_patient_person_without_rechoosing_waits_until_the_arm_leaves():
         if m.phase == GRASP:
             break
     assert m.phase == GRASP and m.rechosen == 0
+
+
+def test_out_of_patience_a_person_reaches_past_an_arm_that_stands_at_their_can():
+    # The only can, the arm standing over it: waiting would never end (the arm waits too).
+    m = hand(patience_s=0.5, rechoose_prob=0.5)
+    m.step(0.001, ["can_1"], FAR)
+    standing = arm_at(np.asarray(GOALS["can_1"]) + [0.0, 0.0, 0.1])
+    for _ in range(400):
+        m.step(0.02, ["can_1"], standing)
+        if m.phase == GRASP:
+            break
+    assert m.phase == GRASP and m.rechosen == 0
+    assert 0.5 - 0.05 <= m.waited_s <= 1.0
+    # the same arm moving over the can keeps the person waiting
+    w = hand(patience_s=0.5, rechoose_prob=0.5)
+    w.step(0.001, ["can_1"], FAR)
+    run(w, arm_at(np.asarray(GOALS["can_1"]) + [0.0, 0.0, 0.1], v=(0.0, 0.1, 0.0)), ["can_1"], 400)
+    assert w.phase == REACH and w.waited_s > 5.0
 
 
 def test_a_can_the_arm_is_about_to_take_is_left_to_it():
