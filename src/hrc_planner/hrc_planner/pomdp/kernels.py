@@ -348,6 +348,29 @@ def race_value(steps, remaining, heading, goals, reaching, hands, goal_points, g
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _hand_plan(pl, phase, g, p, goal_points, dropoff, arrive, timer_steps, carry, linger, stride):
+    """Fill a hand's plan row for _hand_at from its phase: reaching can g (>= 0), it is there
+    at `arrive`, lingers, then carries to the drop-off; grasping, it lingers timer_steps and
+    carries; carrying, it carries (`carry` steps from where it is); else it stays."""
+    for c in range(3):
+        pl[c] = pl[3 + c] = pl[9 + c] = p[c]
+    pl[6] = pl[7] = pl[8] = 0.0
+    if phase == Phase.REACH and g >= 0:
+        for c in range(3):
+            pl[3 + c] = goal_points[g, c]
+            pl[9 + c] = dropoff[c]
+        ex, ey, ez = dropoff[0] - pl[3], dropoff[1] - pl[4], dropoff[2] - pl[5]
+        pl[6] = arrive
+        pl[7] = arrive + linger
+        pl[8] = pl[7] + math.sqrt(ex * ex + ey * ey + ez * ez) / stride
+    elif phase == Phase.GRASP or phase == Phase.CARRY:
+        for c in range(3):
+            pl[9 + c] = dropoff[c]
+        pl[7] = timer_steps if phase == Phase.GRASP else 0.0
+        pl[8] = pl[7] + carry
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _hand_at(plan, replay, h, t, row_step, out):
     """Hand h's point t steps from now: from the replayed future if there is one, else along
     its plan (row of `plan`: x0, y0, z0, x1, y1, z1, t1, t2, t3 and the drop-off x, y, z: from
@@ -465,10 +488,6 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
             ddx, ddy, ddz = dropoffs[h, 0] - hx, dropoffs[h, 1] - hy, dropoffs[h, 2] - hz
             carry = math.sqrt(ddx * ddx + ddy * ddy + ddz * ddz) / stride
             take_can[h] = -1
-            pl = plans[i, h]
-            pl[0], pl[1], pl[2] = hx, hy, hz
-            pl[3], pl[4], pl[5] = hx, hy, hz
-            pl[9], pl[10], pl[11] = hx, hy, hz
             if phase == Phase.REACH and 0 <= g < n_cans and left[g]:
                 dx = goal_points[g, 0] - hx
                 dy = goal_points[g, 1] - hy
@@ -476,25 +495,17 @@ def team_value(steps, remaining, heading, goals, phases, timers, hands, goal_poi
                 take_at[h] = max(math.ceil(max(math.sqrt(dx * dx + dy * dy + dz * dz) - d_g, 0.0)
                                            / stride), 1.0)
                 take_can[h] = g
-                pl[3], pl[4], pl[5] = goal_points[g, 0], goal_points[g, 1], goal_points[g, 2]
-                ex, ey, ez = dropoffs[h, 0] - pl[3], dropoffs[h, 1] - pl[4], dropoffs[h, 2] - pl[5]
-                pl[6] = take_at[h]
-                pl[7] = pl[6] + dt_linger
-                pl[8] = pl[7] + math.sqrt(ex * ex + ey * ey + ez * ez) / stride
-                pl[9], pl[10], pl[11] = dropoffs[h, 0], dropoffs[h, 1], dropoffs[h, 2]
             elif phase == Phase.GRASP:
                 take_at[h] = timers[i, h] / prm.dt_s + carry + dt_pause + reach_steps[h]
-                pl[7] = timers[i, h] / prm.dt_s
-                pl[8] = pl[7] + carry
-                pl[9], pl[10], pl[11] = dropoffs[h, 0], dropoffs[h, 1], dropoffs[h, 2]
             elif phase == Phase.CARRY:
                 take_at[h] = carry + dt_pause + reach_steps[h]
-                pl[8] = carry
-                pl[9], pl[10], pl[11] = dropoffs[h, 0], dropoffs[h, 1], dropoffs[h, 2]
             elif phase == Phase.IDLE:
                 take_at[h] = max(timers[i, h], 0.0) / prm.dt_s + reach_steps[h]
             else:
                 take_at[h] = reach_steps[h]
+            if prm.ssm:
+                _hand_plan(plans[i, h], phase, take_can[h], hands[i, h], goal_points, dropoffs[h],
+                           take_at[h], timers[i, h] / prm.dt_s, carry, dt_linger, stride)
             nxt_sched[h] = n_sched
             for j in range(n_sched):
                 c = sched_can[h, j]
