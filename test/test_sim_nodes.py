@@ -204,7 +204,8 @@ def test_world_help_runs_without_ros(ros_graph):
 
 
 def test_a_reacting_human_waits_for_the_arm_and_counts_bad_joint_states(ros_graph):
-    """With a target clearance beyond the table every can is the arm's, and the hand waits;
+    """With a target clearance beyond the table every can is the arm's, and the hand waits
+    (patience beyond the test: out of patience it would reach past the standing arm);
     a /joint_states without the arm's joints is rejected and counted, not fatal."""
     g = ros_graph
     diag = g.collect("/diagnostics", DiagnosticArray, qos=reliable(50))
@@ -213,7 +214,7 @@ def test_a_reacting_human_waits_for_the_arm_and_counts_bad_joint_states(ros_grap
     g.start("human", [g.exe("hrc_sim", "human"), "--ros-args", "-p", "scenario:=default",
                       *FAST_HUMAN, "-p", "reaction:=typical",
                       "-p", "reaction_target_clear_m:=3.0", "-p", "reaction_slow_distance_m:=4.0",
-                      "-p", "reaction_rechoose_prob:=0.0"])
+                      "-p", "reaction_rechoose_prob:=0.0", "-p", "reaction_patience_s:=600.0"])
     g.wait_for_subscriber("/joint_states", timeout=30)
     bad = JointState()
     bad.name = list(JOINT_NAMES[:5])
